@@ -23,12 +23,14 @@ import numpy as np
 from numba import njit, prange
 
 from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO, REASON_INVALID, REASON_NODATA
-from snowmap.physics.nrmm.model import nrmm_point
+from snowmap.physics.nrmm.model import nrmm_base, nrmm_with_chains
 from snowmap.physics.wheel.rover import rover_point_table
 from snowmap.physics.snow import bulk_density_sturm2010
 
-# Output bands of the NRMM kernel, in the order of the `out` argument.
-NRMM_PRODUCTS = ("speed", "nogo", "reason", "sinkage", "resistance", "drawbar", "valid_range")
+# Output bands of the NRMM kernel: float32 bands, then uint8 bands (see `nrmm_kernel`).
+NRMM_FLOAT_PRODUCTS = ("speed", "sinkage", "resistance", "drawbar")
+NRMM_CODE_PRODUCTS = ("nogo", "reason", "valid_range")
+NRMM_PRODUCTS = NRMM_FLOAT_PRODUCTS + NRMM_CODE_PRODUCTS
 
 VALID_NODATA = 255  # valid_range band value where the pixel is nodata
 
@@ -52,9 +54,12 @@ def _class_at(classes, i, j, default):
 
 @njit(cache=True, nogil=True, parallel=True)
 def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-                default_substrate, chains, model, vehicle, speed, nogo, reason, sinkage,
-                resistance, drawbar, valid_range):
-    """Run :func:`~snowmap.physics.nrmm.model.nrmm_point` over a block.
+                default_substrate, chains, model, vehicle, floats, codes):
+    """Run :func:`~snowmap.physics.nrmm.model.nrmm_point` over a block, for each chain scenario.
+
+    Per pixel :func:`~snowmap.physics.nrmm.model.nrmm_base` runs once and
+    :func:`~snowmap.physics.nrmm.model.nrmm_with_chains` once per scenario, which is
+    ``nrmm_point`` for each, to the last bit.
 
     Parameters
     ----------
@@ -63,12 +68,16 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
         [rad] (positive uphill). NaN is nodata.
     surface, substrate : 2-D int8 arrays or empty arrays
         Class rasters (``snowmap.codes``); negative or absent means the scenario default.
-    default_surface, default_substrate, chains, model : int
+    default_surface, default_substrate, model : int
         Scenario values.
+    chains : 1-D int64 array
+        The ``chains`` flag (0 or 1) of each scenario.
     vehicle : VehicleParams
-    speed, nogo, reason, sinkage, resistance, drawbar, valid_range : 2-D arrays
-        Output blocks, filled in place (float32 km/h, uint8, uint8, float32 m, float32 N,
-        float32 drawbar coefficient [-], uint8).
+    floats : float32 array (scenario, 4, row, column)
+        Filled in place with :data:`NRMM_FLOAT_PRODUCTS`: speed [km/h], sinkage [m],
+        total resistance [N], drawbar coefficient [-].
+    codes : uint8 array (scenario, 3, row, column)
+        Filled in place with :data:`NRMM_CODE_PRODUCTS`: nogo, reason, valid_range.
     """
     ny, nx = depth_m.shape
     for i in prange(ny):
@@ -77,33 +86,33 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
             rho = density_kg_m3[i, j]
             s = slope_rad[i, j]
             if _is_nodata(d, rho, s):
-                _write_nodata(i, j, REASON_NODATA, speed, nogo, reason, sinkage, resistance,
-                              drawbar, valid_range)
+                for k in range(chains.size):
+                    _write_nodata(floats[k], codes[k], i, j, REASON_NODATA)
                 continue
-            r = nrmm_point(d, rho, s, _class_at(surface, i, j, default_surface),
-                           _class_at(substrate, i, j, default_substrate), chains, model, vehicle)
-            if r.reason == REASON_INVALID:
-                _write_nodata(i, j, REASON_INVALID, speed, nogo, reason, sinkage, resistance,
-                              drawbar, valid_range)
-                continue
-            speed[i, j] = r.speed_kmh
-            nogo[i, j] = NOGO_GO if r.reason == REASON_GO else NOGO_NOGO
-            reason[i, j] = r.reason
-            sinkage[i, j] = r.sinkage_m
-            resistance[i, j] = r.total_resistance_n
-            drawbar[i, j] = r.drawbar_coefficient
-            valid_range[i, j] = 1 if r.out_of_range != 0 else 0
+            surf = _class_at(surface, i, j, default_surface)
+            base = nrmm_base(d, rho, s, surf, _class_at(substrate, i, j, default_substrate),
+                             model, vehicle)
+            for k in range(chains.size):
+                if not base.valid:
+                    _write_nodata(floats[k], codes[k], i, j, REASON_INVALID)
+                    continue
+                r = nrmm_with_chains(base, s, surf, chains[k], vehicle)
+                floats[k, 0, i, j] = r.speed_kmh
+                floats[k, 1, i, j] = r.sinkage_m
+                floats[k, 2, i, j] = r.total_resistance_n
+                floats[k, 3, i, j] = r.drawbar_coefficient
+                codes[k, 0, i, j] = NOGO_GO if r.reason == REASON_GO else NOGO_NOGO
+                codes[k, 1, i, j] = r.reason
+                codes[k, 2, i, j] = 1 if r.out_of_range != 0 else 0
 
 
 @njit(cache=True, nogil=True)
-def _write_nodata(i, j, why, speed, nogo, reason, sinkage, resistance, drawbar, valid_range):
-    speed[i, j] = np.nan
-    nogo[i, j] = NOGO_NODATA
-    reason[i, j] = why
-    sinkage[i, j] = np.nan
-    resistance[i, j] = np.nan
-    drawbar[i, j] = np.nan
-    valid_range[i, j] = VALID_NODATA
+def _write_nodata(floats, codes, i, j, why):
+    for band in range(floats.shape[0]):
+        floats[band, i, j] = np.nan
+    codes[0, i, j] = NOGO_NODATA
+    codes[1, i, j] = why
+    codes[2, i, j] = VALID_NODATA
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -116,35 +125,28 @@ def sturm_density_kernel(depth_m, day_of_year, snow_class, out):
             out[i, j] = np.nan if math.isnan(d) else bulk_density_sturm2010(d, day_of_year, snow_class)
 
 
-def empty_nrmm_block(shape):
-    """Allocate the output blocks of :func:`nrmm_kernel` (in :data:`NRMM_PRODUCTS` order)."""
-    return {
-        "speed": np.empty(shape, np.float32),
-        "nogo": np.empty(shape, np.uint8),
-        "reason": np.empty(shape, np.uint8),
-        "sinkage": np.empty(shape, np.float32),
-        "resistance": np.empty(shape, np.float32),
-        "drawbar": np.empty(shape, np.float32),
-        "valid_range": np.empty(shape, np.uint8),
-    }
-
-
 NO_CLASSES = np.empty((0, 0), np.int8)
 
 
 def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
                    default_surface, default_substrate, surface=None, substrate=None):
-    """Convenience wrapper: allocate outputs, run :func:`nrmm_kernel`, return the dict."""
-    out = empty_nrmm_block(depth_m.shape)
+    """Allocate outputs and run :func:`nrmm_kernel` for the chain flags in ``chains``.
+
+    Returns one ``{product: block}`` dict per entry of ``chains`` (views of two stacked
+    arrays, one per dtype).
+    """
+    shape = depth_m.shape
+    floats = np.empty((len(chains), len(NRMM_FLOAT_PRODUCTS)) + shape, np.float32)
+    codes = np.empty((len(chains), len(NRMM_CODE_PRODUCTS)) + shape, np.uint8)
     nrmm_kernel(np.ascontiguousarray(depth_m, np.float64),
                 np.ascontiguousarray(density_kg_m3, np.float64),
                 np.ascontiguousarray(slope_rad, np.float64),
                 NO_CLASSES if surface is None else np.ascontiguousarray(surface, np.int8),
                 NO_CLASSES if substrate is None else np.ascontiguousarray(substrate, np.int8),
-                default_surface, default_substrate, int(chains), model, vehicle,
-                out["speed"], out["nogo"], out["reason"], out["sinkage"], out["resistance"],
-                out["drawbar"], out["valid_range"])
-    return out
+                default_surface, default_substrate, np.asarray(chains, np.int64), model,
+                vehicle, floats, codes)
+    return [dict(zip(NRMM_FLOAT_PRODUCTS, f)) | dict(zip(NRMM_CODE_PRODUCTS, c))
+            for f, c in zip(floats, codes)]
 
 
 # Output bands of the rover kernel.

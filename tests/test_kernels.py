@@ -26,8 +26,8 @@ wild = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
        arrays(np.float64, SHAPE, elements=st.floats(-1.6, 1.6)), vehicles(),
        st.integers(0, 1), st.sampled_from([MODEL_UPDATED, MODEL_LEGACY]))
 def test_kernel_bounds_and_codes(depth, density, slope, vehicle, chains, model):
-    out = run_nrmm_block(depth, density, slope, vehicle, chains, model,
-                         SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
+    out, = run_nrmm_block(depth, density, slope, vehicle, (chains,), model,
+                          SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
     vmax_kmh = vehicle.max_speed_ms * 3.6
     for (i, j), d in np.ndenumerate(depth):
         rho, s = density[i, j], slope[i, j]

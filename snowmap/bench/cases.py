@@ -70,9 +70,9 @@ def _arrays(side: int) -> dict[str, np.ndarray]:
 
 
 def _numpy_chain(arrays, vehicle):
-    results = {name: nrmm_numpy(arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"],
-                                vehicle, chains=name == "chains", substrate=SUBSTRATE_SOIL)
-               for name in ("nochains", "chains")}
+    blocks = nrmm_numpy(arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"], vehicle,
+                        chains=(False, True), substrate=SUBSTRATE_SOIL)
+    results = dict(zip(("nochains", "chains"), blocks))
     results["comparison"] = {"speed": results["chains"]["speed"] - results["nochains"]["speed"]}
     return results
 

@@ -20,19 +20,21 @@ from snowmap.physics.nrmm.model import MS_TO_KMH
 from snowmap.physics.nrmm.validity import RANGES
 
 
-def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains: bool, substrate: int):
+def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains, substrate: int):
     """NRMM products of a block (the kernel's :data:`~snowmap.kernels.NRMM_PRODUCTS`).
 
     Parameters
     ----------
     depth_m, density_kg_m3, slope_rad : 2-D float64 arrays   [m], [kg/m^3], [rad]; NaN nodata.
     vehicle : VehicleParams
-    chains : bool   fit tire chains (where the vehicle can).
+    chains : sequence of bool   one scenario per entry: fit tire chains (where the vehicle can).
     substrate : int   ``codes.SUBSTRATE_*`` of the whole block.
 
     Returns
     -------
-    dict of arrays, with the dtypes and nodata conventions of :func:`snowmap.kernels.nrmm_kernel`.
+    list of dict of arrays, one per scenario, with the dtypes and nodata conventions of
+    :func:`snowmap.kernels.nrmm_kernel`. Like the kernel, everything the chains do not change
+    is computed once for all scenarios.
     """
     v = vehicle
     d, rho, s = depth_m, density_kg_m3, slope_rad
@@ -77,20 +79,8 @@ def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains: bool, substra
     else:
         high_slip = peak * np.where(on_ice, traction.HIGH_SLIP_WHEELED_ICE,
                                     traction.HIGH_SLIP_WHEELED_SNOW)
-    if chains and v.chains_fit != 0:
-        peak = peak * np.where(on_ice, v.chain_peak_ice, v.chain_peak_snow)
-        high_slip = high_slip * np.where(on_ice, v.chain_high_slip_ice, v.chain_high_slip_snow)
-    usable = peak if v.traction_control != 0 else high_slip
-
     grade = v.weight_n * np.sin(s)
     rolling = resistance.rolling_resistance_coefficient(v.kind, substrate) * v.weight_n * np.cos(s)
-    total = mr + grade + rolling
-    belly = z > v.ground_clearance_m
-    reason = np.where(belly, REASON_BELLY, np.where(usable <= total, REASON_TRACTION, REASON_GO))
-    go = reason == REASON_GO
-    with np.errstate(divide="ignore"):
-        power_speed = np.minimum(v.max_speed_ms, v.driveline_efficiency * v.power_w / total)
-    speed = np.where(go, np.where(total <= 0.0, v.max_speed_ms, power_speed) * MS_TO_KMH, 0.0)
 
     out_of_range = np.zeros(d.shape, bool)
     quantities = {"depth": d, "density": rho, "width": v.width_m,
@@ -105,6 +95,25 @@ def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains: bool, substra
 
     bad = ~ok
     why = np.where(nodata, REASON_NODATA, REASON_INVALID)
+    return [_finish(v, chains_k, bad, why, z, mr, grade, rolling, peak, high_slip, on_ice,
+                    out_of_range) for chains_k in chains]
+
+
+def _finish(v, chains, bad, why, z, mr, grade, rolling, peak, high_slip, on_ice, out_of_range):
+    """One chain scenario from the shared arrays of :func:`nrmm_numpy`."""
+    if chains and v.chains_fit != 0:
+        peak = peak * np.where(on_ice, v.chain_peak_ice, v.chain_peak_snow)
+        high_slip = high_slip * np.where(on_ice, v.chain_high_slip_ice, v.chain_high_slip_snow)
+    usable = peak if v.traction_control != 0 else high_slip
+
+    total = mr + grade + rolling
+    belly = z > v.ground_clearance_m
+    reason = np.where(belly, REASON_BELLY, np.where(usable <= total, REASON_TRACTION, REASON_GO))
+    go = reason == REASON_GO
+    with np.errstate(divide="ignore"):
+        power_speed = np.minimum(v.max_speed_ms, v.driveline_efficiency * v.power_w / total)
+    speed = np.where(go, np.where(total <= 0.0, v.max_speed_ms, power_speed) * MS_TO_KMH, 0.0)
+
     return {
         "speed": np.where(bad, np.nan, speed).astype(np.float32),
         "nogo": np.where(bad, NOGO_NODATA, np.where(go, NOGO_GO, NOGO_NOGO)).astype(np.uint8),

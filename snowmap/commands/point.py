@@ -12,7 +12,7 @@ import math
 
 from snowmap.codes import MODELS, REASON_GO, REASONS, SUBSTRATES, SURFACES
 from snowmap.errors import UserError
-from snowmap.physics.nrmm import nrmm_point
+from snowmap.physics.nrmm import contact_length, nrmm_point
 from snowmap.physics.nrmm.sinkage import ICE_DENSITY_KG_M3
 from snowmap.physics.nrmm.validity import RANGES, out_of_range_names
 from snowmap.vehicles import load_vehicle
@@ -109,6 +109,7 @@ def point_report(args) -> dict:
         "ground_clearance_m": params.ground_clearance_m,
         "traction_control": bool(params.traction_control),
         **fields,
+        "contact_length_m": contact_length(params, result.sinkage_m),
         "motion_resistance_n": fields["snow_resistance_n"],
         "nogo": result.reason != REASON_GO,
         "reason": REASONS[result.reason],

@@ -130,13 +130,12 @@ class Job:
         if self.rover_table is not None:
             return {"nochains": kernels.run_rover_block(arrays["depth_m"], density,
                                                         arrays["slope_rad"], self.rover_table)}
-        results = {}
-        for name in self.chain_scenarios:
-            results[name] = kernels.run_nrmm_block(
-                arrays["depth_m"], density, arrays["slope_rad"], self.vehicle,
-                chains=name == "chains", model=self.model, default_surface=self.surface,
-                default_substrate=self.substrate, surface=arrays["surface"],
-                substrate=arrays["substrate"])
+        blocks = kernels.run_nrmm_block(
+            arrays["depth_m"], density, arrays["slope_rad"], self.vehicle,
+            chains=[int(name == "chains") for name in self.chain_scenarios], model=self.model,
+            default_surface=self.surface, default_substrate=self.substrate,
+            surface=arrays["surface"], substrate=arrays["substrate"])
+        results = dict(zip(self.chain_scenarios, blocks))
         if self.compares_chains:
             gain = results["chains"]["speed"] - results["nochains"]["speed"]
             results["comparison"] = {"speed": gain}

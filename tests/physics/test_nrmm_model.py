@@ -9,7 +9,7 @@ from numba import njit
 from snowmap.codes import (MODEL_LEGACY, MODEL_UPDATED, REASON_BELLY, REASON_GO,
                            REASON_INVALID, REASON_TRACTION, SUBSTRATE_ICE, SUBSTRATE_ROAD,
                            SUBSTRATE_SOIL, SURFACE_DISTURBED, SURFACE_UNDISTURBED)
-from snowmap.physics.nrmm.model import NrmmResult, nrmm_point
+from snowmap.physics.nrmm.model import NrmmResult, contact_length, nrmm_point
 from snowmap.physics.nrmm.validity import BITS
 
 # CRM-1 Table A5 (CRREL Report 95-1), M113 in 0.2 g/cm^3 snow (SEED-NOTES note 5):
@@ -101,7 +101,7 @@ def test_wheeled_legacy_truck(truck):
     # 39,828.9 N (no traction control). Speed 0.8 * 220 kW / 16,310.4 N = 38.846 km/h.
     r = nrmm_point(0.30, 200.0, 0.0, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, 0, MODEL_LEGACY, truck)
     assert r.sinkage_m == pytest.approx(0.234569, abs=1e-6)
-    assert r.contact_length_m == pytest.approx(0.528006, abs=1e-6)
+    assert contact_length(truck, r.sinkage_m) == pytest.approx(0.528006, abs=1e-6)
     assert r.snow_resistance_n == pytest.approx(7484.43, abs=0.01)
     assert r.rolling_resistance_n == pytest.approx(8825.99, abs=0.01)
     assert r.peak_traction_n == pytest.approx(54100.9, abs=0.1)

@@ -6,6 +6,6 @@ Algorithms" seed, ERDC-CRREL).
 ``validity`` (fitted ranges, note 7) and ``model`` (:func:`nrmm_point`, the entry point).
 """
 
-from snowmap.physics.nrmm.model import NrmmResult, nrmm_point
+from snowmap.physics.nrmm.model import NrmmResult, contact_length, nrmm_point
 
-__all__ = ["NrmmResult", "nrmm_point"]
+__all__ = ["NrmmResult", "contact_length", "nrmm_point"]

@@ -1,8 +1,10 @@
 """The NRMM snow mobility model at one point: sinkage, forces, GO/NOGO and speed.
 
-:func:`nrmm_point` is the one entry point the raster kernels and ``snowmap point`` call.
-It chains the equations of :mod:`.sinkage`, :mod:`.resistance`, :mod:`.traction`,
-:mod:`.speed` and :mod:`.validity` for one vehicle, one snow column and one scenario.
+:func:`nrmm_point` is the one entry point ``snowmap point`` calls; the raster kernels call its
+two halves, :func:`nrmm_base` and :func:`nrmm_with_chains`, so that comparing chain scenarios
+computes the sinkage and resistances once. It chains the equations of :mod:`.sinkage`,
+:mod:`.resistance`, :mod:`.traction`, :mod:`.speed` and :mod:`.validity` for one vehicle, one
+snow column and one scenario.
 
 Decisions made here:
 
@@ -58,7 +60,6 @@ class NrmmResult(NamedTuple):
     reason                 ``codes.REASON_*``: GO, TRACTION, BELLY or INVALID
     sinkage_m              rut depth z (Eq. 11 updated, Eq. 2 legacy) [m]
     max_sinkage_m          asymptotic sinkage z_w (Eq. 9); legacy: z itself [m]
-    contact_length_m       tire (Eq. 14) or leading-track (Eq. 15) contact length [m]
     snow_resistance_n      snow compaction motion resistance (Eq. 25 or legacy) [N]
     chain_resistance_n     0.012 W cos(slope) of chains on packed snow or ice [N]
     slope_resistance_n     W sin(slope), negative downhill [N]
@@ -76,7 +77,6 @@ class NrmmResult(NamedTuple):
     reason: int
     sinkage_m: float
     max_sinkage_m: float
-    contact_length_m: float
     snow_resistance_n: float
     chain_resistance_n: float
     slope_resistance_n: float
@@ -118,6 +118,25 @@ def inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model):
             and (model == MODEL_UPDATED or model == MODEL_LEGACY))
 
 
+class NrmmBase(NamedTuple):
+    """The part of :func:`nrmm_point` that tire chains do not change (see its fields there).
+
+    ``valid`` is False for invalid input (:func:`inputs_valid`); ``peak_traction_n`` and
+    ``high_slip_traction_n`` are without chains; ``on_ice`` selects the ice chain factors.
+    """
+
+    valid: bool
+    sinkage_m: float
+    max_sinkage_m: float
+    snow_resistance_n: float
+    slope_resistance_n: float
+    rolling_resistance_n: float
+    peak_traction_n: float
+    high_slip_traction_n: float
+    on_ice: bool
+    out_of_range: int
+
+
 @njit(cache=True, nogil=True)
 def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, model, vehicle):
     """NRMM snow mobility of one vehicle at one point.
@@ -153,11 +172,26 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
     Total resistance R = snow MR + chain term + W sin(slope) + f_r W cos(slope). NOGO
     (reason BELLY) when sinkage > ground clearance, else NOGO (reason TRACTION) when the
     usable traction <= R; otherwise speed = min(v_max, eta P / R) (v_max when R <= 0).
+    It is :func:`nrmm_with_chains` of :func:`nrmm_base`: a map that compares chain
+    scenarios evaluates the base once per pixel and finishes it once per scenario.
+    """
+    base = nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle)
+    return nrmm_with_chains(base, slope_rad, surface, chains, vehicle)
+
+
+@njit(cache=True, nogil=True)
+def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle):
+    """Sinkage, snow, grade and rolling resistance and chain-free traction at one point.
+
+    Parameters are those of :func:`nrmm_point` without ``chains``.
+
+    Returns
+    -------
+    NrmmBase
     """
     if not inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model):
         nan = math.nan
-        return NrmmResult(REASON_INVALID, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
-                          nan, nan, nan, nan, 0)
+        return NrmmBase(False, nan, nan, nan, nan, nan, nan, nan, False, 0)
     weight = vehicle.weight_n
     width = vehicle.width_m
     wheeled = vehicle.kind == KIND_WHEELED
@@ -187,21 +221,45 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
         out_of_range = out_of_range_mask(depth_m, density_kg_m3, width, pressure,
                                          vehicle.axles, vehicle.ground_clearance_m,
                                          vehicle.kind)
-    if wheeled:
-        contact_length = contact_length_tire(vehicle.tire_radius_m, sinkage)
-    else:
-        contact_length = contact_length_track(sinkage)
-
     if snow_free:
         peak, on_ice = bare_ground_traction(substrate, weight, slope_rad)
     else:
         peak, on_ice = peak_traction(surface, substrate, density_kg_m3,
                                      vehicle.contact_area_m2, weight, slope_rad)
     high_slip = peak * high_slip_ratio(vehicle.kind, on_ice)
+    grade = grade_resistance(weight, slope_rad)
+    rolling = coefficient_resistance(rolling_resistance_coefficient(vehicle.kind, substrate),
+                                     weight, slope_rad)
+    return NrmmBase(True, sinkage, max_sinkage, snow_mr, grade, rolling, peak,
+                    high_slip, on_ice, out_of_range)
+
+
+@njit(cache=True, nogil=True)
+def nrmm_with_chains(base, slope_rad, surface, chains, vehicle):
+    """Finish :func:`nrmm_base` for one chain scenario: traction aid, verdict and speed.
+
+    Parameters
+    ----------
+    base : NrmmBase
+        :func:`nrmm_base` at the point.
+    slope_rad, surface, chains, vehicle
+        As for :func:`nrmm_point`.
+
+    Returns
+    -------
+    NrmmResult
+    """
+    if not base.valid:
+        nan = math.nan
+        return NrmmResult(REASON_INVALID, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+                          nan, nan, nan, 0)
+    weight = vehicle.weight_n
+    peak = base.peak_traction_n
+    high_slip = base.high_slip_traction_n
     chain_mr = 0.0
     if chains != 0 and vehicle.chains_fit != 0:
         peak_factor, high_slip_factor = chain_factors(
-            on_ice, vehicle.chain_peak_snow, vehicle.chain_high_slip_snow,
+            base.on_ice, vehicle.chain_peak_snow, vehicle.chain_high_slip_snow,
             vehicle.chain_peak_ice, vehicle.chain_high_slip_ice)
         peak *= peak_factor
         high_slip *= high_slip_factor
@@ -209,13 +267,12 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
             chain_mr = coefficient_resistance(CHAIN_RESISTANCE_COEFFICIENT, weight, slope_rad)
     usable = peak if vehicle.traction_control != 0 else high_slip
 
-    grade = grade_resistance(weight, slope_rad)
-    rolling = coefficient_resistance(rolling_resistance_coefficient(vehicle.kind, substrate),
-                                     weight, slope_rad)
-    total = snow_mr + chain_mr + grade + rolling
+    grade = base.slope_resistance_n
+    rolling = base.rolling_resistance_n
+    total = base.snow_resistance_n + chain_mr + grade + rolling
     drawbar = usable - total
 
-    if sinkage > vehicle.ground_clearance_m:
+    if base.sinkage_m > vehicle.ground_clearance_m:
         reason = REASON_BELLY
     elif usable <= total:
         reason = REASON_TRACTION
@@ -225,6 +282,27 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
     if reason == REASON_GO:
         speed = speed_power_limited(vehicle.power_w, vehicle.driveline_efficiency, total,
                                     vehicle.max_speed_ms) * MS_TO_KMH
-    return NrmmResult(reason, sinkage, max_sinkage, contact_length, snow_mr, chain_mr, grade,
-                      rolling, total, peak, high_slip, usable, drawbar, drawbar / weight,
-                      speed, out_of_range)
+    return NrmmResult(reason, base.sinkage_m, base.max_sinkage_m, base.snow_resistance_n,
+                      chain_mr, grade, rolling, total, peak, high_slip, usable, drawbar,
+                      drawbar / weight, speed, base.out_of_range)
+
+
+@njit(cache=True, nogil=True)
+def contact_length(vehicle, sinkage_m):
+    """Ground contact length of a vehicle at a sinkage: tire (Eq. 14) or leading track (Eq. 15).
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    sinkage_m : float
+        Sinkage z [m].
+
+    Returns
+    -------
+    float
+        Contact length a [m]. A diagnostic of ``snowmap point``: the legacy motion
+        resistance computes its own, and the maps do not need it.
+    """
+    if vehicle.kind == KIND_WHEELED:
+        return contact_length_tire(vehicle.tire_radius_m, sinkage_m)
+    return contact_length_track(sinkage_m)

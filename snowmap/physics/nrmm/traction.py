@@ -64,7 +64,7 @@ from snowmap.codes import (KIND_TRACKED, SUBSTRATE_ICE, SURFACE_DISTURBED, SURFA
 
 COHESION_REF_KPA = 3.621          # c_ref, calibrated on CRM-1 cases 1 and 2
 COHESION_REF_DENSITY_KG_M3 = 200.0  # density of the CRM-1 snow the calibration used
-COHESION_DENSITY_EXPONENT = 2.0   # assumed (Mellor 1975: strength rises steeply)
+COHESION_DENSITY_EXPONENT = 2     # assumed (Mellor 1975: strength rises steeply)
 TAN_PHI_UNDISTURBED = 0.3533      # calibrated on CRM-1 cases 1 and 2
 COHESION_PACKED_KPA = 5.90        # calibrated on CRM-1 disturbed-snow cases
 TAN_PHI_PACKED = 0.17             # midpoint of 0.15-0.20, SAE 1996
