@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from snowmap.codes import NOGO_GO, NOGO_NOGO, REASON_INVALID, REASON_NODATA, REASONS
+from snowmap.codes import REASON_INVALID, REASON_NODATA, REASONS
+from snowmap.kernels import summary_kernel
 
 SPEED_BIN_KMH = 0.01
 SPEED_MAX_KMH = 250.0
@@ -31,23 +32,25 @@ class ScenarioSummary:
 
     def add(self, block: dict, pixel_area_m2: np.ndarray) -> None:
         """Add a finished block; ``pixel_area_m2`` broadcasts against the block (per row)."""
-        nogo, reason, speed = block["nogo"], block["reason"], block["speed"]
-        area = np.broadcast_to(pixel_area_m2, nogo.shape)
-        go = nogo == NOGO_GO
-        no = nogo == NOGO_NOGO
-        nd = ~(go | no)
-        for key, mask in (("go", go), ("nogo", no), ("nodata", nd)):
-            self.pixels[key] += int(mask.sum())
-            self.area_m2[key] += float(area[mask].sum())
+        nogo = block["nogo"]
+        row_area = np.ascontiguousarray(
+            np.broadcast_to(pixel_area_m2, nogo.shape)[:, 0], np.float64)
+        pixels = np.zeros(3, np.int64)
+        area = np.zeros(3)
+        reason_pixels = np.zeros(256, np.int64)
+        nogo_area = np.zeros(256)
+        speed_sum = np.zeros(1)
+        summary_kernel(nogo, block["reason"], block["speed"], row_area, SPEED_BIN_KMH,
+                       pixels, area, reason_pixels, nogo_area, speed_sum, self.speed_hist)
+        for k, key in enumerate(("go", "nogo", "nodata")):
+            self.pixels[key] += int(pixels[k])
+            self.area_m2[key] += float(area[k])
         for code, name in REASONS.items():
             if name in self.nogo_by_reason_m2:
-                self.nogo_by_reason_m2[name] += float(area[no & (reason == code)].sum())
-        self.nodata_pixels["nodata_input"] += int((reason == REASON_NODATA).sum())
-        self.nodata_pixels["invalid_input"] += int((reason == REASON_INVALID).sum())
-        s = speed[go].astype(np.float64)
-        self.speed_sum += float(s.sum())
-        bins = np.minimum(np.rint(s / SPEED_BIN_KMH).astype(np.int64), _NBINS)
-        self.speed_hist += np.bincount(bins, minlength=_NBINS + 1)
+                self.nogo_by_reason_m2[name] += float(nogo_area[code])
+        self.nodata_pixels["nodata_input"] += int(reason_pixels[REASON_NODATA])
+        self.nodata_pixels["invalid_input"] += int(reason_pixels[REASON_INVALID])
+        self.speed_sum += float(speed_sum[0])
 
     def median_go_speed(self) -> float | None:
         n = int(self.speed_hist.sum())
