@@ -6,7 +6,10 @@ a one-pixel halo and calls :func:`slope_horn` with the sizes from :func:`pixel_s
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 from pyproj import CRS
 from rasterio.transform import Affine
 
@@ -46,14 +49,36 @@ def slope_horn(elevation_m, dx_m, dy_m):
     reflectance map", Proc. IEEE 69(1), 14-47 (1981). Exact for a plane; z5 enters only
     as the nodata test.
     """
-    z = np.asarray(elevation_m, dtype=np.float64)
-    columns = z[:-2, :] + 2.0 * z[1:-1, :] + z[2:, :]   # z1 + 2 z4 + z7 of every column
-    rows = z[:, :-2] + 2.0 * z[:, 1:-1] + z[:, 2:]      # z1 + 2 z2 + z3 of every row
-    dzdx = (columns[:, 2:] - columns[:, :-2]) / (8.0 * dx_m)
-    dzdy = (rows[2:, :] - rows[:-2, :]) / (8.0 * dy_m)
-    slope = np.arctan(np.sqrt(dzdx * dzdx + dzdy * dzdy))
-    slope[np.isnan(z[1:-1, 1:-1])] = np.nan  # no slope where the DEM itself is nodata
-    return slope
+    z = np.ascontiguousarray(elevation_m, dtype=np.float64)
+    h, w = z.shape[0] - 2, z.shape[1] - 2
+    # One spacing per output row, whether the grid gives one for all rows or one per row.
+    dx_rows = np.ascontiguousarray(np.broadcast_to(dx_m, (h, 1))[:, 0], np.float64)
+    dy_rows = np.ascontiguousarray(np.broadcast_to(dy_m, (h, 1))[:, 0], np.float64)
+    out = np.empty((h, w))
+    _slope_horn_kernel(z, dx_rows, dy_rows, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def horn_slope_rad(z, i, j, dx_m, dy_m):
+    """Horn's slope [rad] of the pixel ``z[i + 1, j + 1]`` (see :func:`slope_horn`)."""
+    if math.isnan(z[i + 1, j + 1]):
+        return math.nan  # no slope where the DEM itself is nodata
+    west = z[i, j] + 2.0 * z[i + 1, j] + z[i + 2, j]              # z1 + 2 z4 + z7
+    east = z[i, j + 2] + 2.0 * z[i + 1, j + 2] + z[i + 2, j + 2]  # z3 + 2 z6 + z9
+    north = z[i, j] + 2.0 * z[i, j + 1] + z[i, j + 2]             # z1 + 2 z2 + z3
+    south = z[i + 2, j] + 2.0 * z[i + 2, j + 1] + z[i + 2, j + 2]  # z7 + 2 z8 + z9
+    dzdx = (east - west) / (8.0 * dx_m)
+    dzdy = (south - north) / (8.0 * dy_m)
+    return math.atan(math.sqrt(dzdx * dzdx + dzdy * dzdy))
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _slope_horn_kernel(z, dx_rows, dy_rows, out):
+    h, w = out.shape
+    for i in prange(h):
+        for j in range(w):
+            out[i, j] = horn_slope_rad(z, i, j, dx_rows[i], dy_rows[i])
 
 
 def meridian_radius_m(latitude_rad, semi_major_m, eccentricity_sq):
