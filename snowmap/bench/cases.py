@@ -11,6 +11,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import rasterio
+from numba import njit
 from rasterio.windows import Window
 
 from snowmap.codes import (MODEL_UPDATED, REASON_GO, REASON_TRACTION, SUBSTRATE_SOIL,
@@ -77,6 +78,20 @@ def _numpy_chain(arrays, vehicle):
     return results
 
 
+@njit(cache=True, nogil=True)
+def _libm_calls(depth_m, density_kg_m3, slope_rad, out):
+    """The transcendental calls of one NRMM pixel (Eqs. 11 and 22, grade, normal load) alone."""
+    ny, nx = out.shape
+    for i in range(ny):
+        for j in range(nx):
+            out[i, j] = (math.exp(-depth_m[i, j]) + math.log(density_kg_m3[i, j])
+                         + math.sin(slope_rad[i, j]) + math.cos(slope_rad[i, j]))
+
+
+def _numpy_libm_calls(depth_m, density_kg_m3, slope_rad):
+    return np.exp(-depth_m) + np.log(density_kg_m3) + np.sin(slope_rad) + np.cos(slope_rad)
+
+
 def kernel_throughput() -> Section:
     """Figure 1: the numba NRMM chain against the same equations in vectorised NumPy."""
     vehicle = load_vehicle(VEHICLE).params
@@ -94,6 +109,11 @@ def kernel_throughput() -> Section:
         numba.set_num_threads(threads)
     expected = _numpy_chain(arrays, vehicle)
     seconds_np = best_of(2, _numpy_chain, arrays, vehicle)
+    libm_args = (arrays["depth_m"], np.nan_to_num(arrays["density_kg_m3"], nan=200.0),
+                 arrays["slope_rad"])
+    _libm_calls(*libm_args, np.empty((KERNEL_SIDE, KERNEL_SIDE)))
+    ns_libm = best_of(3, _libm_calls, *libm_args, np.empty((KERNEL_SIDE, KERNEL_SIDE))) * 1e9 / pixels
+    ns_libm_np = best_of(3, _numpy_libm_calls, *libm_args) * 1e9 / pixels
 
     mismatches = []
     for scen, products in got.items():
@@ -109,8 +129,9 @@ def kernel_throughput() -> Section:
     lines = [
         f"One call of `Job.compute` maps a {KERNEL_SIDE} x {KERNEL_SIDE} block ({pixels / 1e6:.1f} Mpx) "
         f"for the {VEHICLE} (updated model, undisturbed snow over soil): sinkage, motion resistance, "
-        "traction, speed and NOGO for both chain scenarios and the speed gain, i.e. two NRMM point "
-        "evaluations per map pixel. Inputs: the synthetic scene of `snowmap/bench/scenes.py` "
+        "traction, speed and NOGO for both chain scenarios and the speed gain. Both implementations "
+        "compute what chains do not change (sinkage, resistances, chain-free traction) once per "
+        "pixel and finish it per scenario. Inputs: the synthetic scene of `snowmap/bench/scenes.py` "
         f"(depth 0-1.2 m with snow-free patches, density 100-400 kg/m^3, slope 0-35 deg); "
         f"{reasons[REASON_GO] / pixels:.0%} of the pixels are GO without chains.",
         "",
@@ -124,8 +145,13 @@ def kernel_throughput() -> Section:
                          "kernels and the NumPy implementation." if not mismatches else
                          "products that differ: " + ", ".join(mismatches) + "."),
         "",
-        f"On one thread a map pixel costs {seconds_1 * 1e9 / pixels:.0f} ns, "
-        f"{seconds_1 * 1e9 / pixels / 2:.0f} ns per NRMM point evaluation.",
+        f"On one thread a map pixel (both scenarios) costs {seconds_1 * 1e9 / pixels:.0f} ns. "
+        f"100 Mpx/s on {threads} threads leaves {threads * 1e3 / 100:.0f} ns per pixel and thread. "
+        "The four transcendental calls of a pixel (exp of Eq. 11, log of Eq. 22, sin and cos of the "
+        f"slope) alone take {ns_libm:.1f} ns per pixel in a numba loop (`_libm_calls`: scalar glibc "
+        "libm; the PyPI llvmlite has no SVML, so numba does not vectorise them) and "
+        f"{ns_libm_np:.1f} ns in NumPy. The rest of the numba pixel is the branches of the model "
+        "(surface, snow-free, belly, GO), its divisions and the stores of 15 products.",
     ]
     return Section("Kernel throughput of the NRMM chain", f"{rate:.1f} Mpx/s ({rate / rate_np:.1f}x NumPy)",
                    ">= 100 Mpx/s and >= 10x NumPy", verdict, f"{BENCH} --only kernel", lines)
@@ -344,9 +370,10 @@ def rover_map() -> Section:
     w = rover.weight_n
     worst_abs = worst_rel = 0.0
     worst_pixel = None
-    reason_differs = nan_differs = 0
+    reason_differs = verdict_differs = nan_differs = over_goal = 0
     for k, d in zip(sample, direct):
         reason_differs += int(reason[k] != d.reason)
+        verdict_differs += int((reason[k] == REASON_GO) != (d.reason == REASON_GO))
         if math.isnan(d.tow_margin_n) or math.isnan(margin[k]):
             nan_differs += int(math.isnan(d.tow_margin_n) != math.isnan(margin[k]))
             continue
@@ -359,6 +386,7 @@ def rover_map() -> Section:
                            d.drawbar_pull_n + float(margin[k]) - d.tow_margin_n)
         if abs(d.drawbar_pull_n) > 0.05 * w:
             worst_rel = max(worst_rel, err / abs(d.drawbar_pull_n))
+            over_goal += int(err > 0.005 * abs(d.drawbar_pull_n))
 
     scipy_sample = sample[:ROVER_SCIPY_SAMPLE]
     start = time.perf_counter()
@@ -377,8 +405,8 @@ def rover_map() -> Section:
         f"Rover {ROVER} in the `{ROVER_SNOW}` snow preset at its equilibrium slip, on the "
         f"{ROVER_SIDE} x {ROVER_SIDE} synthetic scene ({pixels / 1e6:.1f} Mpx, slope as a magnitude; "
         f"{go:.0%} GO, {traction:.0%} NOGO for traction). The map is `snowmap.kernels.run_rover_block`: "
-        "`rover_point_table` on every pixel, interpolating a `build_rover_table` table (cells whose "
-        "corners change regime fall back to the direct solve), one band of rows per thread.",
+        "`rover_point_table` on every pixel, interpolating a `build_rover_table` table (pixels outside "
+        "the table take the direct solve), one band of rows per thread.",
         "",
         "| method | throughput | vs scipy |",
         "|---|---|---|",
@@ -391,9 +419,17 @@ def rover_map() -> Section:
         "",
         f"Accuracy of the table map against the direct solve on {len(sample):,} random pixels of the map: "
         f"worst drawbar-pull error {worst_abs:.3%} of the rover weight; worst relative error "
-        f"{worst_rel:.3%} where |pull| > 5 % of the weight; GO/NOGO reason differs on {reason_differs} "
-        f"pixel(s), buried (NaN pull) on {nan_differs}. The scipy baseline agrees with the direct "
+        f"{worst_rel:.3%} where |pull| > 5 % of the weight, and {over_goal} pixel(s) there over 0.5 %; "
+        f"the GO/NOGO verdict differs on {verdict_differs} pixel(s), the reason on {reason_differs}, "
+        f"buried (NaN pull) on {nan_differs}. The scipy baseline agrees with the direct "
         f"numba solve to {scipy_err:.1e} of the weight on its {len(scipy_sample)} pixels.",
+        "",
+        "Where the table goes wrong: in deep soft snow the pull-slip curve jumps where the wheel "
+        "is buried at high slip and where the Eq. 15 grouser rule switches the Eq. 13 bulldozing "
+        "(kN) on or off, and a table cell whose corners straddle such a jump interpolates across "
+        "it; with no equilibrium slip the belly-or-traction reason hangs on pulls that differ by "
+        "hundredths of a newton. Smooth cells are off by a few tenths of a percent, mostly along "
+        "the 5 slope nodes.",
     ]
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "
