@@ -1,12 +1,13 @@
 """Per-pixel kernels: loops over aligned numpy blocks that call the scalar physics.
 
 A kernel owns no physics constants and knows nothing of files, CRSs or dask. The block
-engine, the dask engine, the xarray API and ``snowmap point`` (a 1 x 1 block) all call the
-same kernels, which is why their results agree to the last bit.
+engine, the dask engine and the xarray API all call the same kernels, and the kernels call
+the same scalar functions as ``snowmap point``, which is why their results agree to the
+last bit.
 
 Conventions for the output blocks (see :data:`NRMM_PRODUCTS`):
-- NaN in depth, slope or (where there is snow) density means nodata: every float output is NaN, ``nogo`` is
-  ``NOGO_NODATA`` and ``reason`` is ``REASON_NODATA``.
+- NaN in depth, slope or (where there is snow) density means nodata: every float output is
+  NaN, ``nogo`` is ``NOGO_NODATA`` and ``reason`` is ``REASON_NODATA``.
 - A physically impossible input (negative or infinite depth, density outside (0, 917])
   is nodata in every band except ``reason``, which records ``REASON_INVALID``.
 - A NOGO pixel has speed 0 km/h; its other bands keep their physical values.

@@ -23,6 +23,7 @@ import os
 import shutil
 import tempfile
 import threading
+from concurrent.futures import ThreadPoolExecutor
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,7 @@ COG_OPTIONS = {"COMPRESS": "DEFLATE", "LEVEL": 6, "PREDICTOR": "YES", "BLOCKSIZE
 STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blockysize": TILE,
                    "compress": "ZSTD", "zstd_level": 1, "bigtiff": "IF_SAFER"}
 STAGING_PREFIX = ".snowmap-staging-"
+COG_CONVERSIONS = 2  # products converted to COG at the same time
 
 
 @dataclass(frozen=True)
@@ -259,10 +261,15 @@ class OutputSet:
         for name, count in self._written.items():
             if count != total:
                 raise RuntimeError(f"product {name}: {count} of {total} pixels written")
+        # Two conversions at a time: each has single-threaded stretches (overviews) that
+        # leave a core idle.
+        with ThreadPoolExecutor(max_workers=COG_CONVERSIONS) as pool:
+            for job in [pool.submit(self._to_cog, name, spec, self._staging / f"{name}.tif")
+                        for name, spec in self.specs.items()]:
+                job.result()
         renames = []  # (staged file or None to delete, final path); each .tif goes last
         for name, spec in self.specs.items():
             cog = self._staging / f"{name}.tif"
-            self._to_cog(name, spec, cog)
             qml = self._staging / f"{name}.qml"
             qml.write_text(self._style(name, spec), encoding="utf-8")
             aux = cog.with_name(cog.name + ".aux.xml")
