@@ -105,7 +105,8 @@ def main(argv=None) -> int:
                         *(cases.MEMORY_SIDES if "memory" in wanted else ()),
                         *((cases.E2E_SIDE,) if "e2e" in wanted else ())})
         if sides:
-            runs, e2e = cases.map_runs(work, sides, "e2e" in wanted, args.keep)
+            runs, e2e = cases.map_runs(work, sides, "e2e" in wanted, args.keep,
+                                       cases.SCALING_REPEATS if "scaling" in wanted else 1)
             if e2e is not None:
                 results["e2e"] = e2e
             if "memory" in wanted:

@@ -44,6 +44,7 @@ E2E_SIDE = 8192
 MEMORY_SIDES = (4096, 16384)
 SCALING_SIDES = (1024, 2048, 4096, 8192, 16384)
 E2E_REPEATS = 3
+SCALING_REPEATS = 2          # runs per size in figure 5 (best of); <= E2E_REPEATS
 GIB = 1024 ** 3
 DASK_OPTIONS = (("--engine", "dask", "--scheduler", "threads"), ("--engine", "dask"))
 
@@ -327,7 +328,8 @@ def scaling(runs: dict[int, ChildRun]) -> Section:
     verdict = "met" if met else (f"missed: marginal cost {high:.3f} s/Mpx from 64 to 256 Mpx is "
                                  f"{drift:.2f}x that from 16 to 64 Mpx ({low:.3f}); R^2 {r2:.4f}")
     lines = [
-        "One `snowmap run` per size (same scenario as figure 2), whole process.",
+        f"`snowmap run` per size (same scenario as figure 2), whole process, best of "
+        f"{SCALING_REPEATS} runs (at 8192^2 the first {SCALING_REPEATS} runs of figure 2).",
         "",
         "| scene | Mpx | time [s] | s per Mpx | fit a + b N [s] |",
         "|---|---|---|---|---|",
@@ -439,10 +441,12 @@ def rover_map() -> Section:
                    f"{BENCH} --only rover", lines)
 
 
-def map_runs(work: Path, sides, with_e2e: bool, keep: bool):
+def map_runs(work: Path, sides, with_e2e: bool, keep: bool, repeats: int = SCALING_REPEATS):
     """Generate each scene and map it with `snowmap run`: the runs by side, and figure 2.
 
-    With figure 2, the 8192^2 scene is mapped E2E_REPEATS times, against the floor.
+    Each side is mapped ``repeats`` times; with figure 2, the 8192^2 scene is mapped
+    E2E_REPEATS times against the floor, and its first ``repeats`` runs stand for the side,
+    so that every side's time is the best of as many runs.
     """
     runs: dict[int, ChildRun] = {}
     e2e = None
@@ -451,8 +455,9 @@ def map_runs(work: Path, sides, with_e2e: bool, keep: bool):
         if with_e2e and side == E2E_SIDE:
             e2e, done = end_to_end(scenario, output, work)
         else:
-            done = [run_map(scenario, output)]
-        runs[side] = ChildRun(min(r.seconds for r in done), max(r.peak_rss_bytes for r in done))
+            done = [run_map(scenario, output) for _ in range(repeats)]
+        runs[side] = ChildRun(min(r.seconds for r in done[:repeats]),
+                              max(r.peak_rss_bytes for r in done))
         if not keep:
             shutil.rmtree(scenario.parent, ignore_errors=True)
     return runs, e2e
