@@ -430,8 +430,8 @@ def rover_map() -> Section:
         "is buried at high slip and where the Eq. 15 grouser rule switches the Eq. 13 bulldozing "
         "(kN) on or off, and a table cell whose corners straddle such a jump interpolates across "
         "it; with no equilibrium slip the belly-or-traction reason hangs on pulls that differ by "
-        "hundredths of a newton. Smooth cells are off by a few tenths of a percent, mostly along "
-        "the 5 slope nodes.",
+        "hundredths of a newton. Smooth cells are off by a tenth of a percent or less, mostly "
+        "along the slope axis.",
     ]
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "

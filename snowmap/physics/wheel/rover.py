@@ -393,7 +393,7 @@ def _fill_table(a0, a1, depth, density, slope, slips, rover, snow, status, wheel
 
 
 def build_rover_table(rover, snow, depth_max_m=4.0, n_depth=64, density_min_kg_m3=50.0,
-                      density_max_kg_m3=600.0, n_density=48, slope_max_deg=45.0, n_slope=5, threads=None):
+                      density_max_kg_m3=600.0, n_density=48, slope_max_deg=45.0, n_slope=9, threads=None):
     """Precompute the wheel solutions :func:`rover_point_table` interpolates.
 
     Parameters
@@ -404,14 +404,15 @@ def build_rover_table(rover, snow, depth_max_m=4.0, n_depth=64, density_min_kg_m
     density_min_kg_m3, density_max_kg_m3 : float  tabulated density range [kg/m^3]
     n_density : int             density nodes, uniform
     slope_max_deg : float       steepest tabulated slope [degrees]
-    n_slope : int               slope nodes, uniform in cos(slope) on [0, slope_max_deg]
+    n_slope : int               slope nodes, uniform in cos(slope) on [0, slope_max_deg]; 9, not 5:
+                                8x fewer benchmark pixels > 0.5 % off the direct pull (figure 4)
     threads : int or None       build threads (default: all CPUs)
 
     Returns
     -------
     RoverTable
         For :func:`rover_point_table`, with one wheel solve per (depth, density, slope,
-        slip node); the defaults make 15,360 x 29 for max_slip = 0.9.
+        slip node); the defaults make 27,648 x 29 for max_slip = 0.9.
     """
     depth = depth_max_m * np.linspace(0.0, 1.0, n_depth) ** DEPTH_POWER
     density = np.linspace(density_min_kg_m3, density_max_kg_m3, n_density)
