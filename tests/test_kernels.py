@@ -46,3 +46,18 @@ def test_kernel_bounds_and_codes(depth, density, slope, vehicle, chains, model):
             assert out["valid_range"][i, j] in (0, 1)
             r = nrmm_point(d, rho, s, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, chains, model, vehicle)
             assert out["speed"][i, j] == np.float32(r.speed_kmh)
+
+
+@settings(max_examples=30, deadline=None)
+@given(arrays(np.float64, SHAPE, elements=wild), arrays(np.float64, SHAPE, elements=wild),
+       arrays(np.float64, SHAPE, elements=st.floats(-1.6, 1.6)), vehicles(),
+       st.sampled_from([MODEL_UPDATED, MODEL_LEGACY]))
+def test_both_chain_scenarios_in_one_pass_equal_one_at_a_time(depth, density, slope, vehicle,
+                                                              model):
+    # The kernel shares the chain-independent part of a pixel between the scenarios.
+    args = (SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
+    both = run_nrmm_block(depth, density, slope, vehicle, (0, 1), model, *args)
+    for k, chains in enumerate((0, 1)):
+        alone, = run_nrmm_block(depth, density, slope, vehicle, (chains,), model, *args)
+        for product, values in alone.items():
+            np.testing.assert_array_equal(both[k][product], values, err_msg=product)

@@ -18,7 +18,7 @@ from snowmap.codes import (MODEL_UPDATED, REASON_GO, REASON_TRACTION, SUBSTRATE_
                            SURFACE_UNDISTURBED)
 from snowmap.kernels import run_rover_block
 from snowmap.bench import scenes
-from snowmap.bench.measure import ChildRun, best_of, run_child, snowmap_command
+from snowmap.bench.measure import ChildRun, best_of, best_of_interleaved, run_child, snowmap_command
 from snowmap.bench.nrmm_numpy import nrmm_numpy
 from snowmap.bench.rover_scipy import rover_pull_scipy
 from snowmap.engine.job import Job
@@ -101,20 +101,24 @@ def kernel_throughput() -> Section:
     arrays = _arrays(KERNEL_SIDE)
     pixels = KERNEL_SIDE ** 2
     got = job.compute(arrays)  # compiles or loads the numba cache
-    seconds = best_of(5, job.compute, arrays)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        seconds_1 = best_of(3, job.compute, arrays)
-    finally:
-        numba.set_num_threads(threads)
     expected = _numpy_chain(arrays, vehicle)
-    seconds_np = best_of(2, _numpy_chain, arrays, vehicle)
     libm_args = (arrays["depth_m"], np.nan_to_num(arrays["density_kg_m3"], nan=200.0),
                  arrays["slope_rad"])
-    _libm_calls(*libm_args, np.empty((KERNEL_SIDE, KERNEL_SIDE)))
-    ns_libm = best_of(3, _libm_calls, *libm_args, np.empty((KERNEL_SIDE, KERNEL_SIDE))) * 1e9 / pixels
-    ns_libm_np = best_of(3, _numpy_libm_calls, *libm_args) * 1e9 / pixels
+    libm_out = np.empty((KERNEL_SIDE, KERNEL_SIDE))
+    _libm_calls(*libm_args, libm_out)
+    threads = numba.get_num_threads()
+
+    def one_thread():
+        numba.set_num_threads(1)
+        try:
+            job.compute(arrays)
+        finally:
+            numba.set_num_threads(threads)
+
+    seconds, seconds_1, seconds_np, s_libm, s_libm_np = best_of_interleaved(4, [
+        lambda: job.compute(arrays), one_thread, lambda: _numpy_chain(arrays, vehicle),
+        lambda: _libm_calls(*libm_args, libm_out), lambda: _numpy_libm_calls(*libm_args)])
+    ns_libm, ns_libm_np = s_libm * 1e9 / pixels, s_libm_np * 1e9 / pixels
 
     mismatches = []
     for scen, products in got.items():
@@ -141,6 +145,9 @@ def kernel_throughput() -> Section:
         f"| numba kernels (`snowmap.kernels.nrmm_kernel`) | {threads} | {seconds:.3f} | {rate:.1f} | {rate / rate_np:.1f}x |",
         f"| numba kernels | 1 | {seconds_1:.3f} | {rate_1:.1f} | {rate_1 / rate_np:.1f}x |",
         f"| vectorised NumPy (`snowmap/bench/nrmm_numpy.py`) | 1 | {seconds_np:.3f} | {rate_np:.1f} | 1.0x |",
+        "",
+        "Best of 4, every timing of this figure taken in turns, so that a busy spell of the "
+        "machine hits all alike.",
         "",
         "Agreement: " + ("every product of both chain scenarios is bit-identical between the numba "
                          "kernels and the NumPy implementation." if not mismatches else

@@ -30,6 +30,18 @@ def best_of(repeat: int, func, *args) -> float:
     return best
 
 
+def best_of_interleaved(repeat: int, calls) -> list[float]:
+    """Shortest wall time [s] of each of ``calls`` (argument-free callables), timed in turns
+    ``repeat`` times, so that a busy spell of the machine hits every call alike."""
+    best = [float("inf")] * len(calls)
+    for _ in range(repeat):
+        for k, call in enumerate(calls):
+            start = time.perf_counter()
+            call()
+            best[k] = min(best[k], time.perf_counter() - start)
+    return best
+
+
 def snowmap_command(*args) -> list[str]:
     """The ``snowmap`` console script of this interpreter's environment, with ``args``."""
     return [str(Path(sys.executable).with_name("snowmap")), *map(str, args)]
