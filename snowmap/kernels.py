@@ -93,10 +93,11 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
             surf = _class_at(surface, i, j, default_surface)
             base = nrmm_base(d, rho, s, surf, _class_at(substrate, i, j, default_substrate),
                              model, vehicle)
-            for k in range(chains.size):
-                if not base.valid:
+            if not base.valid:
+                for k in range(chains.size):
                     _write_nodata(floats[k], codes[k], i, j, REASON_INVALID)
-                    continue
+                continue
+            for k in range(chains.size):
                 r = nrmm_with_chains(base, s, surf, chains[k], vehicle)
                 floats[k, 0, i, j] = r.speed_kmh
                 floats[k, 1, i, j] = r.sinkage_m
