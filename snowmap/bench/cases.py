@@ -159,7 +159,8 @@ def kernel_throughput() -> Section:
         f"slope) alone take {ns_libm:.1f} ns per pixel in a numba loop (`_libm_calls`: scalar glibc "
         "libm; the PyPI llvmlite has no SVML, so numba does not vectorise them) and "
         f"{ns_libm_np:.1f} ns in NumPy. The rest of the numba pixel is the branches of the model "
-        "(surface, snow-free, belly, GO), its divisions and the stores of 15 products.",
+        "(surface, snow-free, belly, GO), its divisions and the stores of 15 products, not broken "
+        "down here.",
     ]
     return Section("Kernel throughput of the NRMM chain", f"{rate:.1f} Mpx/s ({rate / rate_np:.1f}x NumPy)",
                    ">= 100 Mpx/s and >= 10x NumPy", verdict, f"{BENCH} --only kernel", lines)
@@ -437,8 +438,8 @@ def rover_map() -> Section:
         "is buried at high slip and where the Eq. 15 grouser rule switches the Eq. 13 bulldozing "
         "(kN) on or off, and a table cell whose corners straddle such a jump interpolates across "
         "it; with no equilibrium slip the belly-or-traction reason hangs on pulls that differ by "
-        "hundredths of a newton. Smooth cells are off by a tenth of a percent or less, mostly "
-        "along the slope axis.",
+        "hundredths of a newton. Cells without such a jump account for the rest of the pixels "
+        "over 0.5 % counted above.",
     ]
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "
