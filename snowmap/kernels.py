@@ -98,7 +98,7 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
                     _write_nodata(floats[k], codes[k], i, j, REASON_INVALID)
                 continue
             for k in range(chains.size):
-                r = nrmm_with_chains(base, s, surf, chains[k], vehicle)
+                r = nrmm_with_chains(base, surf, chains[k], vehicle)
                 floats[k, 0, i, j] = r.speed_kmh
                 floats[k, 1, i, j] = r.sinkage_m
                 floats[k, 2, i, j] = r.total_resistance_n

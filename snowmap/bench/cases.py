@@ -85,12 +85,12 @@ def _libm_calls(depth_m, density_kg_m3, slope_rad, out):
     ny, nx = out.shape
     for i in range(ny):
         for j in range(nx):
-            out[i, j] = (math.exp(-depth_m[i, j]) + math.log(density_kg_m3[i, j])
+            out[i, j] = (math.exp(-density_kg_m3[i, j] * depth_m[i, j])
                          + math.sin(slope_rad[i, j]) + math.cos(slope_rad[i, j]))
 
 
 def _numpy_libm_calls(depth_m, density_kg_m3, slope_rad):
-    return np.exp(-depth_m) + np.log(density_kg_m3) + np.sin(slope_rad) + np.cos(slope_rad)
+    return np.exp(-density_kg_m3 * depth_m) + np.sin(slope_rad) + np.cos(slope_rad)
 
 
 def kernel_throughput() -> Section:
@@ -155,8 +155,8 @@ def kernel_throughput() -> Section:
         "",
         f"On one thread a map pixel (both scenarios) costs {seconds_1 * 1e9 / pixels:.0f} ns. "
         f"100 Mpx/s on {threads} threads leaves {threads * 1e3 / 100:.0f} ns per pixel and thread. "
-        "The four transcendental calls of a pixel (exp of Eq. 11, log of Eq. 22, sin and cos of the "
-        f"slope) alone take {ns_libm:.1f} ns per pixel in a numba loop (`_libm_calls`: scalar glibc "
+        "The three transcendental calls of a pixel (the exp shared by Eqs. 11 and 22, sin and "
+        f"cos of the slope) alone take {ns_libm:.1f} ns per pixel in a numba loop (`_libm_calls`: scalar glibc "
         "libm; the PyPI llvmlite has no SVML, so numba does not vectorise them) and "
         f"{ns_libm_np:.1f} ns in NumPy. The rest of the numba pixel is the branches of the model "
         "(surface, snow-free, belly, GO), its divisions and the stores of 15 products, not broken "

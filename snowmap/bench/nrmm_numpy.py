@@ -53,10 +53,9 @@ def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains, substrate: in
     zw = np.maximum(d * (1.0 - rho / (sinkage.FINAL_DENSITY_UPDATED_KG_M3
                                       * (1.0 + sinkage.SIZE_CONSTANT_M / v.width_m))), 0.0)
     pw = sinkage.STRENGTH_PER_DENSITY_KPA * rho
-    z = np.where(pw <= 0.0, zw, zw * (1.0 - np.exp(-v.contact_pressure_kpa / pw)))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = 1.0 - z / zw
-        fraction = np.where(u <= 0.0, 1.0, u * np.log(np.where(u > 0.0, u, 1.0)) - u + 1.0)
+    unloaded = np.exp(-v.contact_pressure_kpa / pw)  # 1 - z / z_w
+    z = np.where(pw <= 0.0, zw, zw * (1.0 - unloaded))
+    fraction = np.where(pw <= 0.0, 1.0, 1.0 - (1.0 + v.contact_pressure_kpa / pw) * unloaded)
     mr = np.where(zw <= 0.0, 0.0, 2.0 * v.width_m * zw * pw * fraction * 1000.0)
     mr = mr * v.axles * resistance.COMPACTION_DRAG_RATIO
     z = np.where(snow, z, 0.0)
@@ -80,7 +79,7 @@ def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains, substrate: in
         high_slip = peak * np.where(on_ice, traction.HIGH_SLIP_WHEELED_ICE,
                                     traction.HIGH_SLIP_WHEELED_SNOW)
     grade = v.weight_n * np.sin(s)
-    rolling = resistance.rolling_resistance_coefficient(v.kind, substrate) * v.weight_n * np.cos(s)
+    rolling = resistance.rolling_resistance_coefficient(v.kind, substrate) * normal
 
     out_of_range = np.zeros(d.shape, bool)
     quantities = {"depth": d, "density": rho, "width": v.width_m,

@@ -3,10 +3,13 @@
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from snowmap.codes import (KIND_TRACKED, KIND_WHEELED, SUBSTRATE_FROZEN_GROUND, SUBSTRATE_ICE,
                            SUBSTRATE_ROAD, SUBSTRATE_SOIL)
 from snowmap.physics.nrmm.resistance import (coefficient_resistance, compaction_work_fraction,
+                                             compaction_work_fraction_wong,
                                              contact_length_tire, contact_length_track,
                                              depth_ratio_legacy, grade_resistance,
                                              motion_resistance_compaction,
@@ -14,8 +17,9 @@ from snowmap.physics.nrmm.resistance import (coefficient_resistance, compaction_
                                              motion_resistance_first_wheel_legacy,
                                              motion_resistance_tracked_legacy,
                                              motion_resistance_updated,
-                                             motion_resistance_wheeled_legacy,
+                                             motion_resistance_wheeled_legacy, normal_load,
                                              rolling_resistance_coefficient)
+from snowmap.physics.nrmm.sinkage import sinkage_wong
 
 
 def test_contact_length_eq14_eq15():
@@ -68,12 +72,29 @@ def test_updated_mr_eq22_eq25():
     # u = 0.0050129: bracket = u ln u - u + 1 = 0.968440;
     # Eq. 22: 2 * 0.381 * 0.1224486 * 9.672 * 0.968440 = 0.873973 kN = 873.97 N.
     zw, zf = 0.12244862621, 0.12183480234
-    assert motion_resistance_compaction(0.381, zf, zw, 9.672) == pytest.approx(873.97, abs=0.01)
+    bracket = compaction_work_fraction(zf, zw)
+    assert motion_resistance_compaction(0.381, zw, 9.672, bracket) == pytest.approx(873.97, abs=0.01)
     # Eq. 25, N_a = 1, D_r = 1.633: 873.97 * 1.633 = 1427.20 N; 3 axles: 4281.6 N.
-    assert motion_resistance_updated(0.381, zf, zw, 9.672, 1.0) == pytest.approx(1427.20, abs=0.01)
-    assert motion_resistance_updated(0.381, zf, zw, 9.672, 3.0) == pytest.approx(4281.59, abs=0.02)
+    assert motion_resistance_updated(0.381, zw, 9.672, bracket, 1.0) == pytest.approx(1427.20, abs=0.01)
+    assert motion_resistance_updated(0.381, zw, 9.672, bracket, 3.0) == pytest.approx(4281.59, abs=0.02)
     # z_w = 0 (too dense to compact): no resistance, not 0/0.
-    assert motion_resistance_updated(0.381, 0.0, 0.0, 9.672, 1.0) == 0.0
+    assert motion_resistance_updated(0.381, 0.0, 9.672, 1.0, 1.0) == 0.0
+
+
+def test_compaction_bracket_wong():
+    # Same M113 case: u = 0.0050129 = exp(-P_c/P_w), so P_c/P_w = -ln u = 5.29574;
+    # 1 - (1 + 5.29574) * 0.0050129 = 0.968440, the bracket of the test above.
+    pressure = 9.672 * 5.29574
+    assert compaction_work_fraction_wong(pressure, 9.672) == pytest.approx(0.968440, abs=1e-6)
+    assert compaction_work_fraction_wong(10.0, 0.0) == 1.0  # no strength: z_f = z_w
+
+
+@given(st.floats(1.0, 500.0), st.floats(1.0, 50.0))
+def test_compaction_bracket_wong_is_eq22_at_eq11(pressure_kpa, strength_kpa):
+    # Eq. 22's bracket at the sinkage of Eq. 11, with and without its logarithm.
+    zf = sinkage_wong(pressure_kpa, strength_kpa, 1.0)
+    assert compaction_work_fraction_wong(pressure_kpa, strength_kpa) == pytest.approx(
+        compaction_work_fraction(zf, 1.0), abs=1e-12)
 
 
 @pytest.mark.parametrize("kind, substrate, expected", [
@@ -92,9 +113,10 @@ def test_rolling_unknown_substrate_is_nan():
 
 def test_coefficient_and_grade_resistance():
     # CRM-1 disturbed over road: 0.0375 * 104,092.8 N = 3903.5 N (CRM-1: 3,904 N).
-    assert coefficient_resistance(0.0375, 104092.8, 0.0) == pytest.approx(3903.48, abs=0.01)
+    assert coefficient_resistance(0.0375, 104092.8) == pytest.approx(3903.48, abs=0.01)
     # cos(60 deg) = 0.5: 0.012 * 10,000 * 0.5 = 60 N.
-    assert coefficient_resistance(0.012, 10000.0, math.radians(60.0)) == pytest.approx(60.0)
+    assert normal_load(10000.0, math.radians(60.0)) == pytest.approx(5000.0)
+    assert coefficient_resistance(0.012, normal_load(10000.0, math.radians(60.0))) == pytest.approx(60.0)
     # W sin(30 deg) = W / 2; downhill negative.
     assert grade_resistance(104092.8, math.radians(30.0)) == pytest.approx(52046.4)
     assert grade_resistance(1000.0, math.radians(-30.0)) == pytest.approx(-500.0)

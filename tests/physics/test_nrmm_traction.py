@@ -6,6 +6,7 @@ import pytest
 
 from snowmap.codes import (KIND_TRACKED, KIND_WHEELED, SUBSTRATE_ICE, SUBSTRATE_ROAD,
                            SUBSTRATE_SOIL, SURFACE_DISTURBED, SURFACE_ICE, SURFACE_UNDISTURBED)
+from snowmap.physics.nrmm.resistance import normal_load
 from snowmap.physics.nrmm.traction import (chain_factors, cohesion_undisturbed, high_slip_ratio,
                                            interface_friction, peak_traction,
                                            traction_mohr_coulomb)
@@ -33,20 +34,20 @@ def test_interface_friction():
 
 def test_peak_traction_cases():
     # Undisturbed over road: the snow shears first (44,134.8 < 0.6 W = 62,455.7 N).
-    peak, on_ice = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ROAD, 200.0, A, W, 0.0)
+    peak, on_ice = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ROAD, 200.0, A, W)
     assert peak == pytest.approx(44134.78, abs=0.05) and not on_ice
     # 30 deg: 7358.79 + 0.3533 * W * cos 30 (90,147.3) = 7358.79 + 31,849.0 = 39,207.7 N
     # (CRM-1 case 2: 39,207 N; the second calibration case).
-    peak, _ = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ROAD, 200.0, A, W, math.radians(30))
+    peak, _ = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ROAD, 200.0, A, normal_load(W, math.radians(30)))
     assert peak == pytest.approx(39207.7, abs=0.1)
     # Disturbed: 2.032254 * 5.90 kN + 0.17 * W = 11,990.3 + 17,695.8 = 29,686.1 N (CRM-1 29,692).
-    peak, on_ice = peak_traction(SURFACE_DISTURBED, SUBSTRATE_SOIL, 200.0, A, W, 0.0)
+    peak, on_ice = peak_traction(SURFACE_DISTURBED, SUBSTRATE_SOIL, 200.0, A, W)
     assert peak == pytest.approx(29686.1, abs=0.1) and not on_ice
     # Over ice the interface governs: 0.161 * W = 16,758.9 N (CRM-1 case 5: 16,741 N).
-    peak, on_ice = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ICE, 200.0, A, W, 0.0)
+    peak, on_ice = peak_traction(SURFACE_UNDISTURBED, SUBSTRATE_ICE, 200.0, A, W)
     assert peak == pytest.approx(16758.9, abs=0.1) and on_ice
     # Bare ice: 0.06 * W = 6,245.6 N.
-    peak, on_ice = peak_traction(SURFACE_ICE, SUBSTRATE_SOIL, 200.0, A, W, 0.0)
+    peak, on_ice = peak_traction(SURFACE_ICE, SUBSTRATE_SOIL, 200.0, A, W)
     assert peak == pytest.approx(6245.57, abs=0.01) and on_ice
 
 

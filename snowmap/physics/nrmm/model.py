@@ -37,11 +37,12 @@ from snowmap.codes import (KIND_WHEELED, MODEL_LEGACY, MODEL_UPDATED, REASON_BEL
                            REASON_GO, REASON_INVALID, REASON_TRACTION, SUBSTRATE_ROAD,
                            SUBSTRATE_SOIL, SURFACE_ICE, SURFACE_UNDISTURBED)
 from snowmap.physics.nrmm.resistance import (CHAIN_RESISTANCE_COEFFICIENT,
-                                             coefficient_resistance, contact_length_tire,
+                                             coefficient_resistance,
+                                             compaction_work_fraction_wong, contact_length_tire,
                                              contact_length_track, grade_resistance,
                                              motion_resistance_tracked_legacy,
                                              motion_resistance_updated,
-                                             motion_resistance_wheeled_legacy,
+                                             motion_resistance_wheeled_legacy, normal_load,
                                              rolling_resistance_coefficient)
 from snowmap.physics.nrmm.sinkage import (max_sinkage_updated,
                                           sinkage_legacy, sinkage_wong, strength_updated)
@@ -121,8 +122,9 @@ def inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model):
 class NrmmBase(NamedTuple):
     """The part of :func:`nrmm_point` that tire chains do not change (see its fields there).
 
-    ``valid`` is False for invalid input (:func:`inputs_valid`); ``peak_traction_n`` and
-    ``high_slip_traction_n`` are without chains; ``on_ice`` selects the ice chain factors.
+    ``valid`` is False for invalid input (:func:`inputs_valid`); ``normal_load_n`` is
+    W cos(slope) [N]; ``peak_traction_n`` and ``high_slip_traction_n`` are without chains;
+    ``on_ice`` selects the ice chain factors.
     """
 
     valid: bool
@@ -131,6 +133,7 @@ class NrmmBase(NamedTuple):
     snow_resistance_n: float
     slope_resistance_n: float
     rolling_resistance_n: float
+    normal_load_n: float
     peak_traction_n: float
     high_slip_traction_n: float
     on_ice: bool
@@ -176,10 +179,12 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
     scenarios evaluates the base once per pixel and finishes it once per scenario.
     """
     base = nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle)
-    return nrmm_with_chains(base, slope_rad, surface, chains, vehicle)
+    return nrmm_with_chains(base, surface, chains, vehicle)
 
 
-@njit(cache=True, nogil=True)
+# Inlined by numba into its callers: LLVM does not inline a function this large by itself,
+# and the call left it opaque to the kernel's loop (a map pixel ~18 % slower, measured).
+@njit(cache=True, nogil=True, inline='always')
 def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle):
     """Sinkage, snow, grade and rolling resistance and chain-free traction at one point.
 
@@ -191,7 +196,7 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
     """
     if not inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model):
         nan = math.nan
-        return NrmmBase(False, nan, nan, nan, nan, nan, nan, nan, False, 0)
+        return NrmmBase(False, nan, nan, nan, nan, nan, nan, nan, nan, False, 0)
     weight = vehicle.weight_n
     width = vehicle.width_m
     wheeled = vehicle.kind == KIND_WHEELED
@@ -207,8 +212,9 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
             max_sinkage = max_sinkage_updated(depth_m, density_kg_m3, width)
             strength = strength_updated(density_kg_m3)
             sinkage = sinkage_wong(pressure, strength, max_sinkage)
-            snow_mr = motion_resistance_updated(width, sinkage, max_sinkage, strength,
-                                                vehicle.axles)
+            snow_mr = motion_resistance_updated(
+                width, max_sinkage, strength, compaction_work_fraction_wong(pressure, strength),
+                vehicle.axles)
         else:
             sinkage = sinkage_legacy(depth_m, density_kg_m3, pressure, vehicle.kind)
             max_sinkage = sinkage
@@ -221,28 +227,29 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
         out_of_range = out_of_range_mask(depth_m, density_kg_m3, width, pressure,
                                          vehicle.axles, vehicle.ground_clearance_m,
                                          vehicle.kind)
+    normal = normal_load(weight, slope_rad)
     if snow_free:
-        peak, on_ice = bare_ground_traction(substrate, weight, slope_rad)
+        peak, on_ice = bare_ground_traction(substrate, normal)
     else:
         peak, on_ice = peak_traction(surface, substrate, density_kg_m3,
-                                     vehicle.contact_area_m2, weight, slope_rad)
+                                     vehicle.contact_area_m2, normal)
     high_slip = peak * high_slip_ratio(vehicle.kind, on_ice)
     grade = grade_resistance(weight, slope_rad)
     rolling = coefficient_resistance(rolling_resistance_coefficient(vehicle.kind, substrate),
-                                     weight, slope_rad)
-    return NrmmBase(True, sinkage, max_sinkage, snow_mr, grade, rolling, peak,
+                                     normal)
+    return NrmmBase(True, sinkage, max_sinkage, snow_mr, grade, rolling, normal, peak,
                     high_slip, on_ice, out_of_range)
 
 
 @njit(cache=True, nogil=True)
-def nrmm_with_chains(base, slope_rad, surface, chains, vehicle):
+def nrmm_with_chains(base, surface, chains, vehicle):
     """Finish :func:`nrmm_base` for one chain scenario: traction aid, verdict and speed.
 
     Parameters
     ----------
     base : NrmmBase
         :func:`nrmm_base` at the point.
-    slope_rad, surface, chains, vehicle
+    surface, chains, vehicle
         As for :func:`nrmm_point`.
 
     Returns
@@ -264,7 +271,7 @@ def nrmm_with_chains(base, slope_rad, surface, chains, vehicle):
         peak *= peak_factor
         high_slip *= high_slip_factor
         if surface != SURFACE_UNDISTURBED:  # [1] Sec. 2.3: on packed snow or ice only
-            chain_mr = coefficient_resistance(CHAIN_RESISTANCE_COEFFICIENT, weight, slope_rad)
+            chain_mr = coefficient_resistance(CHAIN_RESISTANCE_COEFFICIENT, base.normal_load_n)
     usable = peak if vehicle.traction_control != 0 else high_slip
 
     grade = base.slope_resistance_n

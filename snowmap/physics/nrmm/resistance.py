@@ -276,19 +276,50 @@ def compaction_work_fraction(sinkage_m, max_sinkage_m):
 
 
 @njit(cache=True, nogil=True)
-def motion_resistance_compaction(width_m, sinkage_m, max_sinkage_m, strength_kpa):
+def compaction_work_fraction_wong(pressure_kpa, strength_kpa):
+    """The bracket of Eq. 22 at the sinkage of the Wong law (Eq. 11), without a logarithm.
+
+    Parameters
+    ----------
+    pressure_kpa : float
+        Ground contact pressure P_c [kPa].
+    strength_kpa : float
+        Snow strength P_w [kPa].
+
+    Returns
+    -------
+    float
+        1 - (1 + P_c/P_w) exp(-P_c/P_w) [-], in [0, 1]; for P_w <= 0 the limit 1, where
+        :func:`.sinkage.sinkage_wong` returns z_f = z_w.
+
+    Notes
+    -----
+    Eq. 11 of [1] sinks the rut to 1 - z_f/z_w = exp(-P_c/P_w), so ln(1 - z_f/z_w) =
+    -P_c/P_w and the bracket of Eq. 22 (:func:`compaction_work_fraction`) becomes the
+    expression above: the same number to rounding, with the exponential the sinkage
+    already needs and no logarithm (the slowest libm call of a map pixel). It tends to 1,
+    the limit of Eq. 23, as P_c/P_w grows.
+    """
+    if strength_kpa <= 0.0:
+        return 1.0
+    return 1.0 - (1.0 + pressure_kpa / strength_kpa) * math.exp(-pressure_kpa / strength_kpa)
+
+
+@njit(cache=True, nogil=True)
+def motion_resistance_compaction(width_m, max_sinkage_m, strength_kpa, work_fraction):
     """Snow compaction motion resistance of two ruts (ideal compaction work).
 
     Parameters
     ----------
     width_m : float
         Rut (tire or track) width b [m].
-    sinkage_m : float
-        Final sinkage z_f [m].
     max_sinkage_m : float
         Maximum asymptotic sinkage z_w [m].
     strength_kpa : float
         Snow strength P_w [kPa].
+    work_fraction : float
+        The bracket of Eq. 22 [-]: :func:`compaction_work_fraction` of the final sinkage
+        z_f, or :func:`compaction_work_fraction_wong` where z_f is Eq. 11's.
 
     Returns
     -------
@@ -304,24 +335,24 @@ def motion_resistance_compaction(width_m, sinkage_m, max_sinkage_m, strength_kpa
     """
     if max_sinkage_m <= 0.0:
         return 0.0
-    return (2.0 * width_m * max_sinkage_m * strength_kpa
-            * compaction_work_fraction(sinkage_m, max_sinkage_m) * 1000.0)
+    return 2.0 * width_m * max_sinkage_m * strength_kpa * work_fraction * 1000.0
 
 
 @njit(cache=True, nogil=True)
-def motion_resistance_updated(width_m, sinkage_m, max_sinkage_m, strength_kpa, axles):
+def motion_resistance_updated(width_m, max_sinkage_m, strength_kpa, work_fraction, axles):
     """Updated NRMM snow motion resistance of a whole vehicle.
 
     Parameters
     ----------
     width_m : float
         Tire or track width b [m].
-    sinkage_m : float
-        Final sinkage z_f [m] (Eq. 11).
     max_sinkage_m : float
         Maximum asymptotic sinkage z_w [m] (Eq. 9).
     strength_kpa : float
         Snow strength P_w [kPa] (Eq. 10).
+    work_fraction : float
+        The bracket of Eq. 22 at the final sinkage z_f of Eq. 11 [-]
+        (:func:`compaction_work_fraction_wong`).
     axles : float
         Number of axles N_a [-] (tracked vehicles: 1).
 
@@ -336,7 +367,7 @@ def motion_resistance_updated(width_m, sinkage_m, max_sinkage_m, strength_kpa, a
     Fitted (R^2 = 0.55) for h in 15-55.3 cm, rho_0 in 110-360 kg/m^3, b in
     0.254-0.62 m, 2-5 axles, and snow shallower than the ground clearance.
     """
-    return (motion_resistance_compaction(width_m, sinkage_m, max_sinkage_m, strength_kpa)
+    return (motion_resistance_compaction(width_m, max_sinkage_m, strength_kpa, work_fraction)
             * axles * COMPACTION_DRAG_RATIO)
 
 
@@ -381,13 +412,11 @@ def rolling_resistance_coefficient(kind, substrate):
 
 
 @njit(cache=True, nogil=True)
-def coefficient_resistance(coefficient, weight_n, slope_rad):
-    """Resistance proportional to the normal load, f W cos(slope).
+def normal_load(weight_n, slope_rad):
+    """Weight component normal to the slope, the load the ground carries.
 
     Parameters
     ----------
-    coefficient : float
-        Resistance coefficient f [-] (rolling, or the 0.012 of chains).
     weight_n : float
         Vehicle weight W [N].
     slope_rad : float
@@ -396,9 +425,29 @@ def coefficient_resistance(coefficient, weight_n, slope_rad):
     Returns
     -------
     float
+        N = W cos(slope) [N]. The rolling and chain resistances and the traction
+        are proportional to it.
+    """
+    return weight_n * math.cos(slope_rad)
+
+
+@njit(cache=True, nogil=True)
+def coefficient_resistance(coefficient, normal_load_n):
+    """Resistance proportional to the normal load, f N = f W cos(slope).
+
+    Parameters
+    ----------
+    coefficient : float
+        Resistance coefficient f [-] (rolling, or the 0.012 of chains).
+    normal_load_n : float
+        Normal load N [N] (:func:`normal_load`).
+
+    Returns
+    -------
+    float
         [N].
     """
-    return coefficient * weight_n * math.cos(slope_rad)
+    return coefficient * normal_load_n
 
 
 @njit(cache=True, nogil=True)

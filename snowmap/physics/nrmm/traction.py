@@ -138,7 +138,7 @@ def interface_friction(substrate):
 
 
 @njit(cache=True, nogil=True)
-def peak_traction(surface, substrate, density_kg_m3, area_m2, weight_n, slope_rad):
+def peak_traction(surface, substrate, density_kg_m3, area_m2, normal_load_n):
     """Peak gross traction of a vehicle on a snow or ice surface.
 
     Parameters
@@ -151,10 +151,8 @@ def peak_traction(surface, substrate, density_kg_m3, area_m2, weight_n, slope_ra
         Initial snow density rho_0 [kg/m^3] (used on undisturbed snow only).
     area_m2 : float
         Vehicle ground contact area A [m^2].
-    weight_n : float
-        Vehicle weight W [N].
-    slope_rad : float
-        Slope angle [rad].
+    normal_load_n : float
+        Normal load N = W cos(slope) [N] (:func:`.resistance.normal_load`).
 
     Returns
     -------
@@ -167,50 +165,46 @@ def peak_traction(surface, substrate, density_kg_m3, area_m2, weight_n, slope_ra
     Notes
     -----
     Undisturbed: min(A c_u + N tan(phi_u), mu_int N); disturbed:
-    min(A c_p + N tan(phi_p), mu_int N); bare ice: mu_ice N, with N = W cos(slope).
+    min(A c_p + N tan(phi_p), mu_int N); bare ice: mu_ice N.
     See the module docstring for every constant and its source or calibration.
     """
-    normal = weight_n * math.cos(slope_rad)
     if surface == SURFACE_ICE:
-        return MU_BARE_ICE * normal, True
+        return MU_BARE_ICE * normal_load_n, True
     if surface == SURFACE_UNDISTURBED:
-        snow = traction_mohr_coulomb(area_m2, cohesion_undisturbed(density_kg_m3), normal,
+        snow = traction_mohr_coulomb(area_m2, cohesion_undisturbed(density_kg_m3), normal_load_n,
                                      TAN_PHI_UNDISTURBED)
     elif surface == SURFACE_DISTURBED:
-        snow = traction_mohr_coulomb(area_m2, COHESION_PACKED_KPA, normal, TAN_PHI_PACKED)
+        snow = traction_mohr_coulomb(area_m2, COHESION_PACKED_KPA, normal_load_n, TAN_PHI_PACKED)
     else:
         return math.nan, False
-    interface = interface_friction(substrate) * normal
+    interface = interface_friction(substrate) * normal_load_n
     if interface < snow:
         return interface, substrate == SUBSTRATE_ICE
     return snow, False
 
 
 @njit(cache=True, nogil=True)
-def bare_ground_traction(substrate, weight_n, slope_rad):
+def bare_ground_traction(substrate, normal_load_n):
     """Peak gross traction on snow-free ground.
 
     Parameters
     ----------
     substrate : int
         ``codes.SUBSTRATE_*``.
-    weight_n : float
-        Vehicle weight W [N].
-    slope_rad : float
-        Slope angle [rad].
+    normal_load_n : float
+        Normal load N = W cos(slope) [N] (:func:`.resistance.normal_load`).
 
     Returns
     -------
     peak_n : float
-        mu_bare W cos(slope) [N]: mu_bare = 0.6 (assumed, road, frozen ground, soil) or
+        mu_bare N [N]: mu_bare = 0.6 (assumed, road, frozen ground, soil) or
         0.06 on ice (SAE 1996 midpoint, see the module docstring).
     on_ice : bool
         True on an ice substrate (selects the ice high-slip and chain factors).
     """
-    normal = weight_n * math.cos(slope_rad)
     if substrate == SUBSTRATE_ICE:
-        return MU_BARE_ICE * normal, True
-    return MU_INTERFACE_BONDED * normal, False
+        return MU_BARE_ICE * normal_load_n, True
+    return MU_INTERFACE_BONDED * normal_load_n, False
 
 
 @njit(cache=True, nogil=True)
