@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO, REASON_INVALID, REASON_NODATA
 from snowmap.physics.nrmm.model import nrmm_base, nrmm_with_chains
-from snowmap.physics.wheel.rover import rover_point_table
+from snowmap.physics.wheel.rover import rover_point_table, rover_table_work
 from snowmap.physics.snow import bulk_density_sturm2010
 
 # Output bands of the NRMM kernel: float32 bands, then uint8 bands (see `nrmm_kernel`).
@@ -210,6 +210,7 @@ def rover_kernel(depth_m, density_kg_m3, slope_rad, table, speed, nogo, reason, 
     runs row bands of the block on threads instead.
     """
     ny, nx = depth_m.shape
+    work = rover_table_work(table)
     for i in range(ny):
         for j in range(nx):
             d = depth_m[i, j]
@@ -219,7 +220,7 @@ def rover_kernel(depth_m, density_kg_m3, slope_rad, table, speed, nogo, reason, 
                 _write_rover_nodata(i, j, REASON_NODATA, speed, nogo, reason, sinkage,
                                     tow_margin, torque, energy, valid_range)
                 continue
-            r = rover_point_table(d, rho, s, table)
+            r = rover_point_table(d, rho, s, table, work)
             if r.reason == REASON_INVALID:
                 _write_rover_nodata(i, j, REASON_INVALID, speed, nogo, reason, sinkage,
                                     tow_margin, torque, energy, valid_range)

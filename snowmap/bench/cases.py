@@ -434,12 +434,13 @@ def rover_map() -> Section:
         f"buried (NaN pull) on {nan_differs}. The scipy baseline agrees with the direct "
         f"numba solve to {scipy_err:.1e} of the weight on its {len(scipy_sample)} pixels.",
         "",
-        "Where the table goes wrong: in deep soft snow the pull-slip curve jumps where the wheel "
-        "is buried at high slip and where the Eq. 15 grouser rule switches the Eq. 13 bulldozing "
-        "(kN) on or off, and a table cell whose corners straddle such a jump interpolates across "
-        "it; with no equilibrium slip the belly-or-traction reason hangs on pulls that differ by "
-        "hundredths of a newton. Cells without such a jump account for the rest of the pixels "
-        "over 0.5 % counted above.",
+        "Where the table would go wrong: in deep soft snow the pull-slip curve jumps where the "
+        "wheel is buried at high slip and where the Eq. 15 grouser rule switches the Eq. 13 "
+        "bulldozing (kN) on or off, and a table cell whose corners straddle such a jump cannot "
+        "interpolate across it. There the table path solves the wheel exactly at the slip nodes "
+        "that can set the drawbar pull (about 1 % of this scene's pixels, one or two solves "
+        "each); the rest of the error above is interpolation. With no equilibrium slip the "
+        "belly-or-traction reason hangs on pulls that differ by hundredths of a newton.",
     ]
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
@@ -151,3 +152,17 @@ def test_bottomed_wheel_rests_on_the_dense_layer():
     assert w.sinkage_m == pytest.approx(0.06, rel=1e-9)
     assert w.snow_load_n + w.layer_load_n == pytest.approx(load)
     assert 0.0 < w.layer_load_n < load
+
+
+@pytest.mark.parametrize("snow, mass, r, b, guess", [
+    (WELL, 90.0, 0.265, 0.45, 0.3),     # resting in the snow: a guess either side of the root
+    (WELL, 90.0, 0.265, 0.45, 1.2),
+    (POOR, 60.0, 0.225, 0.12, 0.5),     # buried (no angle up to 90 deg carries the load)
+    (load_snow_preset("preston-1").params(), 61.0, 0.225, 0.12, 0.2),  # bottomed on the layer
+])
+def test_entry_angle_from_a_guess_is_the_same_solve(snow, mass, r, b, guess):
+    # The warm start changes where the bracket starts, not the root or the status.
+    cold = rigid_wheel(mass * G / 4, 0.2, r, b, snow, False)
+    warm = rigid_wheel(mass * G / 4, 0.2, r, b, snow, False, guess)
+    assert warm.status == cold.status
+    np.testing.assert_allclose(warm[1:], cold[1:], rtol=1e-7, atol=1e-9)

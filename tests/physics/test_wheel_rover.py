@@ -125,11 +125,9 @@ def test_frostyboy_is_motor_limited_on_a_20_degree_climb():
 def test_table_matches_direct_solve(rover, snow):
     # Goal of the raster fast path: drawbar pull within 0.5 % of the direct solve. Measured on
     # 2000 random pixels (depth 0-3 m, density 60-550 kg/m^3, slope 0-40 deg), belly pixels
-    # left out: 99 % within 0.03 % (poorly bonded) and 0.15 % (well bonded) of the weight;
-    # torque at i* within 0.09 N m where both say GO. The exceptions are cells that straddle
-    # the grouser rule (Eq. 15), where the pull jumps by the bulldozing force: up to 4.2 % of
-    # the weight (well bonded, a 5 kN jump; under 0.5 % of pixels), and i* near the jump
-    # can move across the torque limit (GO/NOGO differs on < 1 % of pixels).
+    # left out: every pixel within 0.46 % (poorly bonded), 0.28 % (well bonded) and 0.32 %
+    # (well bonded, no bulldozing) of the weight; torque at i* within 0.08 N m where both say
+    # GO; the reason differs on 5 of 2000 well-bonded pixels (i* near the torque limit).
     table = build_rover_table(rover, snow)
     rng = np.random.default_rng(7)
     w = rover.weight_n
@@ -149,10 +147,9 @@ def test_table_matches_direct_solve(rover, snow):
         elif t.reason != d.reason:
             flips += 1
     errors = np.array(errors)
-    assert flips <= 0.02 * n
+    assert flips <= 0.01 * n
     assert errors.size > 50
-    assert np.mean(errors <= 0.005) >= 0.97  # 99.8 % on 2000 pixels; this sample is smaller
-    assert errors.max() <= 0.05
+    assert errors.max() <= 0.005
     assert worst_torque <= 0.1
 
 

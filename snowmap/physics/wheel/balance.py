@@ -32,6 +32,9 @@ WHEEL_INVALID = 3   # a non-physical input (load, radius or width <= 0, slip out
 
 # Load residual at which the entry-angle solve stops, as a fraction of the load.
 LOAD_TOLERANCE = 1e-10
+# Half-width of the first bracket of an entry-angle solve from a guess [rad] (the rover
+# table's interpolated sinkages); each widening quadruples it.
+WARM_BRACKET_RAD = 2e-3
 
 
 class WheelResult(NamedTuple):
@@ -152,7 +155,29 @@ def _brent(a, b, fa, fb, load_n, slip, radius_m, width_m, snow):
 
 
 @njit(cache=True, nogil=True)
-def solve_entry_angle(load_n, slip, radius_m, width_m, snow):
+def _bracket_around(guess, theta_max, load_n, slip, radius_m, width_m, snow):
+    """A sign change of the load residual near ``guess`` on [0, theta_max]: (lo, hi, f(lo),
+    f(hi)), f(lo) <= 0; f(hi) < 0 only when even theta_max does not carry the load."""
+    step = WARM_BRACKET_RAD
+    lo = max(guess - step, 0.0)
+    hi = min(guess + step, theta_max)
+    f_lo = _load_residual(lo, load_n, slip, radius_m, width_m, snow) if lo > 0.0 else -load_n
+    f_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
+    while f_lo > 0.0:
+        hi, f_hi = lo, f_lo
+        step *= 4.0
+        lo = max(guess - step, 0.0)
+        f_lo = _load_residual(lo, load_n, slip, radius_m, width_m, snow) if lo > 0.0 else -load_n
+    while f_hi < 0.0 and hi < theta_max:
+        lo, f_lo = hi, f_hi
+        step *= 4.0
+        hi = min(guess + step, theta_max)
+        f_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
+    return lo, hi, f_lo, f_hi
+
+
+@njit(cache=True, nogil=True)
+def solve_entry_angle(load_n, slip, radius_m, width_m, snow, theta1_guess_rad=math.nan):
     """Entry angle theta_1 at which the vertical balance Eq. 10 carries the wheel load.
 
     Parameters
@@ -161,12 +186,16 @@ def solve_entry_angle(load_n, slip, radius_m, width_m, snow):
     slip : float              slip ratio i, -1 < i < 1 [-] (i < 0: skid, see :func:`rigid_wheel`)
     radius_m, width_m : float wheel radius and width [m]
     snow : SnowParams         terrain record
+    theta1_guess_rad : float  optional estimate of theta_1 [rad] (NaN: none); the bracket
+                              then starts WARM_BRACKET_RAD either side of it and widens
+                              fourfold until it holds the root
 
     Returns
     -------
     tuple (float, int)
         theta_1 [rad] and a WHEEL_* status. The root is bracketed on 0 < theta_1 <= theta_max
-        and polished by Brent's method until |W(theta_1) - W| <= 1e-10 W. theta_max is 90°
+        and polished by Brent's method until |W(theta_1) - W| <= 1e-10 W, with or without a
+        guess (the vertical load grows with theta_1, so there is one root). theta_max is 90°
         (sinkage equal to the radius), or the angle at which the sinkage reaches the dense
         layer of the Preston-Thomas or Wong law. WHEEL_BURIED: no theta_1 up to 90° carries
         the load. WHEEL_BOTTOMED: the snow cannot carry it above the dense layer; theta_1 is
@@ -180,6 +209,12 @@ def solve_entry_angle(load_n, slip, radius_m, width_m, snow):
     by_layer = layer < radius_m
     # Just above the layer, so that the stress at theta_m = 0 (c_1 = c_2 i = 0) stays finite.
     theta_max = math.acos(1.0 - layer * (1.0 - 1e-12) / radius_m) if by_layer else 0.5 * math.pi
+    if 0.0 < theta1_guess_rad < theta_max:
+        lo, hi, f_lo, f_hi = _bracket_around(theta1_guess_rad, theta_max, load_n, slip, radius_m,
+                                             width_m, snow)
+        if f_hi < 0.0:
+            return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED
+        return _brent(lo, hi, f_lo, f_hi, load_n, slip, radius_m, width_m, snow), WHEEL_OK
     f_max = _load_residual(theta_max, load_n, slip, radius_m, width_m, snow)
     if f_max < 0.0:
         return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED
@@ -188,7 +223,7 @@ def solve_entry_angle(load_n, slip, radius_m, width_m, snow):
 
 
 @njit(cache=True, nogil=True)
-def rigid_wheel(load_n, slip, radius_m, width_m, snow, with_bulldozing):
+def rigid_wheel(load_n, slip, radius_m, width_m, snow, with_bulldozing, theta1_guess_rad=math.nan):
     """Equilibrium of a driven rigid wheel on snow: sinkage, drawbar pull, torque.
 
     Parameters
@@ -198,6 +233,7 @@ def rigid_wheel(load_n, slip, radius_m, width_m, snow, with_bulldozing):
     radius_m, width_m : float wheel radius r_w and width b [m]
     snow : SnowParams         terrain record
     with_bulldozing : bool    subtract the bulldozing resistance of Eq. 13 from the pull
+    theta1_guess_rad : float  optional estimate of the entry angle (:func:`solve_entry_angle`)
 
     Returns
     -------
@@ -224,7 +260,7 @@ def rigid_wheel(load_n, slip, radius_m, width_m, snow, with_bulldozing):
     compacted (z_m = 0) the whole load is carried this way.
     """
     nan = math.nan
-    theta1, status = solve_entry_angle(load_n, slip, radius_m, width_m, snow)
+    theta1, status = solve_entry_angle(load_n, slip, radius_m, width_m, snow, theta1_guess_rad)
     if status == WHEEL_INVALID or status == WHEEL_BURIED:
         thetam = nan if status == WHEEL_INVALID else max_stress_angle(theta1, slip, snow.c1, snow.c2)
         return WheelResult(status, theta1, thetam, nan if status == WHEEL_INVALID else radius_m,

@@ -5,7 +5,8 @@ density and slope: the pressure–sinkage law comes from depth and density by th
 fit (SEED-NOTES note 17) and the shear law from a snow preset. The rover drives at its
 equilibrium slip (:func:`equilibrium_slip`). :func:`build_rover_table` and
 :func:`rover_point_table` are the fast path for rasters: the same equilibrium found on
-pull–slip curves interpolated in a table over (depth, density, slope, slip).
+pull–slip curves interpolated in a table over (z_w, density, slope, slip), solved exactly
+at the slip nodes where the curve jumps inside a table cell.
 
 Conventions
 -----------
@@ -43,11 +44,12 @@ from numba import njit
 
 from snowmap.codes import REASON_BELLY, REASON_GO, REASON_INVALID, REASON_TRACTION
 from snowmap.physics.snow import snow_column_valid
-from snowmap.physics.wheel.balance import WHEEL_BOTTOMED, WHEEL_BURIED, WHEEL_INVALID, rigid_wheel
+from snowmap.physics.wheel.balance import (WHEEL_BOTTOMED, WHEEL_BURIED, WHEEL_INVALID, rigid_wheel,
+                                          wheel_forces)
 from snowmap.physics.wheel.extras import (SLIP_SINKAGE_COEFFICIENT, bulldozing_depth,
                                           bulldozing_resistance, min_grouser_count, slip_sinkage)
 from snowmap.physics.wheel.params import PRESSURE_WONG, SnowParams
-from snowmap.physics.wheel.pressure import wong_max_sinkage, wong_pressure_scale
+from snowmap.physics.wheel.pressure import dense_layer_depth, wong_max_sinkage, wong_pressure_scale
 
 # Bits of RoverResult.out_of_range: the answer is an extrapolation of the published models.
 OUT_OF_FIT = 1        # depth, density or wheel width outside the updated NRMM fit (note 7)
@@ -68,8 +70,26 @@ SLIP_STEP = 0.05
 # Pull residual at which the equilibrium-slip solve stops, as a fraction of the wheel load.
 PULL_TOLERANCE = 1e-10
 
-# Spacing of the table's depth axis (see RoverTable); chosen by the table-vs-direct test.
-DEPTH_POWER = 4.0
+# Scale of the table's z_w axis (see RoverTable): the nodes are uniform in asinh(z_w / scale),
+# so linear below it and logarithmic above. 3 mm beat 1 mm, 10 mm and power spacings on the
+# figure 4 benchmark (pull error in snow a few mm deep, where the wheel rests on the base).
+ZW_SCALE_M = 3e-3
+
+# Margins of the table path (rover_point_table), set against the interpolation error of
+# each quantity measured against the direct solve (frostyboy, yeti, cool-robot on both
+# Table 3 presets). A jump of the pull–slip curve (burial, the Eq. 15 grouser switch) or a
+# GO/NOGO threshold that the interpolated values do not clear by the margin is decided by
+# exact wheel solves instead.
+SINKAGE_MARGIN_M = 3e-4     # sinkage, against the grouser switch and the belly clearance [m]
+TORQUE_MARGIN_NM = 0.3      # torque at i*, against the motor limit [N m]
+PULL_MARGIN = 0.005         # pull, as a fraction of the wheel load [-]
+# Where some cell corners are buried the estimate from the others is off by up to 0.02 of
+# the load, but nearly always too high (nearer burial the pull is lower): on 11,000 such
+# nodes (frostyboy, poorly-bonded) at most 0.001 of the load too low, so the margin on the
+# bound is twice that.
+BURIED_PULL_MARGIN = 0.002  # pull where some cell corners are buried, as a fraction of the load [-]
+BURIED_SINKAGE_MARGIN_M = 0.02  # sinkage there (the estimate is off by up to 0.016 m) [m]
+CAPACITY_MARGIN = 0.01      # load / interpolated capacity, against burial [-]
 
 
 SNOW_FREE_DENSITY_KG_M3 = 300.0  # see _column_density: the value does not matter
@@ -100,24 +120,28 @@ class Equilibrium(NamedTuple):
 
 
 class RoverTable(NamedTuple):
-    """Per-wheel solutions on a (depth, density, slope, slip) grid for one rover and snow.
+    """Per-wheel solutions on a (z_w, density, slope, slip) grid for one rover and snow.
 
-    Depth nodes are uniform in (depth / depth_max_m)^(1/DEPTH_POWER) from 0 to depth_max_m:
-    finest in shallow snow, where the wheel goes from resting on the firm base to floating
-    on the snow within a few millimetres of depth. Density nodes are uniform, slope nodes
-    uniform in cos(slope) (the wheel load); the
-    slip nodes are :func:`slip_nodes` of the rover's max_slip.
+    The wheel sees depth only through the Wong law's z_w (note 17), so the first axis is z_w,
+    with nodes uniform in asinh(z_w / ZW_SCALE_M) from 0 to zw_max_m: finest in shallow
+    snow, where the wheel goes from resting on the firm base to floating on the snow within
+    a few millimetres. Density nodes are uniform in 1 / density (at a given load the Wong
+    law fixes -ln(1 - z / z_w) ~ 1 / P_w, P_w linear in density), slope nodes uniform
+    in cos(slope) (the wheel load); the slip nodes are :func:`slip_nodes` of the rover's
+    max_slip.
     """
 
-    depth_max_m: float
+    zw_max_m: float
     density_min_kg_m3: float
     density_max_kg_m3: float
     slope_max_rad: float
     slip: np.ndarray         # the slip nodes, :func:`slip_nodes` of the rover's max_slip
-    status: np.ndarray       # int8 [depth, density, slope, slip]: WHEEL_* status
-    buried: np.ndarray       # int8 [depth, density, slope]: 1 where some slip node is buried or invalid
-    wheel: np.ndarray        # [depth, density, slope, slip, 4]: per wheel z_0 [m], pull without
+    status: np.ndarray       # int8 [z_w, density, slope, slip]: WHEEL_* status
+    buried: np.ndarray       # int8 [z_w, density, slope]: 1 where some slip node is buried or invalid
+    wheel: np.ndarray        # [z_w, density, slope, slip, 4]: per wheel z_0 [m], pull without
                              # bulldozing [N], Eq. 13 bulldozing (0 when switched off) [N], torque [N m]
+    inv_capacity: np.ndarray # [z_w, density, slip]: 1 / the largest load the snow carries [1/N]
+    switch_sinkage: np.ndarray  # [slip]: sinkage above which Eq. 15 turns bulldozing on [m] (inf: never)
     rover: tuple             # the RoverParams the table was built for
     snow: tuple              # the SnowParams preset (shear law, c_1, c_2, theta_2, gamma)
 
@@ -129,8 +153,13 @@ def pixel_snow(depth_m, density_kg_m3, width_m, snow):
     P_w and z_w come from :func:`wong_pressure_scale` and :func:`wong_max_sinkage`; every
     other field is the preset's.
     """
-    return SnowParams(PRESSURE_WONG, snow.n, snow.kc, snow.kphi, snow.k_pa_m, snow.zm_m,
-                      wong_pressure_scale(density_kg_m3), wong_max_sinkage(depth_m, density_kg_m3, width_m),
+    return _wong_snow(wong_pressure_scale(density_kg_m3), wong_max_sinkage(depth_m, density_kg_m3, width_m), snow)
+
+
+@njit(cache=True, nogil=True)
+def _wong_snow(pw_pa, zw_m, snow):
+    """The preset with the Wong law p = P_w [-ln(1 - z / z_w)] in place of its own."""
+    return SnowParams(PRESSURE_WONG, snow.n, snow.kc, snow.kphi, snow.k_pa_m, snow.zm_m, pw_pa, zw_m,
                       snow.shear_model, snow.cohesion_pa, snow.phi_rad, snow.ks_m, snow.kw_m, snow.kr,
                       snow.c1, snow.c2, snow.theta2_rad, snow.unit_weight_n_m3)
 
@@ -181,10 +210,14 @@ def required_pull(slope_rad, rover):
 
 
 @njit(cache=True, nogil=True)
-def wheel_at_slip(px, load_n, slip, rover):
+def wheel_at_slip(px, load_n, slip, rover, sinkage_guess_m=math.nan):
     """One wheel of the rover at one slip: (status, z_0 [m], pull without bulldozing [N],
-    bulldozing R_b of Eq. 13 [N] or 0 when switched off, torque [N m])."""
-    w = rigid_wheel(load_n, slip, rover.wheel_radius_m, rover.wheel_width_m, px, False)
+    bulldozing R_b of Eq. 13 [N] or 0 when switched off, torque [N m]). A sinkage guess
+    (0 < guess < radius) starts the entry-angle solve near its root: same answer, fewer
+    evaluations of Eq. 10."""
+    radius = rover.wheel_radius_m
+    guess = math.acos(1.0 - sinkage_guess_m / radius) if 0.0 < sinkage_guess_m < radius else math.nan
+    w = rigid_wheel(load_n, slip, radius, rover.wheel_width_m, px, False, guess)
     if w.status == WHEEL_BURIED or w.status == WHEEL_INVALID:
         return w.status, w.sinkage_m, math.nan, math.nan, math.nan
     rb = 0.0
@@ -322,10 +355,7 @@ def _outcome(eq, slope_rad, flags, rover):
     slip = eq.slip
     if rover.slip_sinkage and slip > SLIP_SINKAGE_VALID_TO:
         flags |= OUT_SLIP_SINKAGE
-    # Eq. 14 is the excavation of a slipping wheel; a skidding one (i < 0) excavates nothing.
-    sinkage = eq.sinkage_m
-    if rover.slip_sinkage:
-        sinkage = slip_sinkage(sinkage, max(slip, 0.0), SLIP_SINKAGE_COEFFICIENT)
+    sinkage = _belly_sinkage(eq.sinkage_m, slip, rover)
     pull = rover.wheels * eq.max_pull_n
     margin = pull - required_pull(slope_rad, rover)
     torque = eq.torque_nm
@@ -377,10 +407,12 @@ def rover_point(depth_m, density_kg_m3, slope_rad, rover, snow):
 
 
 @njit(cache=True, nogil=True)
-def _fill_table(a0, a1, depth, density, slope, slips, rover, snow, status, wheel):
+def _fill_table(a0, a1, zw, density, slope, slips, rover, snow, status, wheel, inv_capacity):
     for a in range(a0, a1):
         for b in range(density.size):
-            px = pixel_snow(depth[a], density[b], rover.wheel_width_m, snow)
+            px = _wong_snow(wong_pressure_scale(density[b]), zw[a], snow)
+            for k in range(slips.size):
+                inv_capacity[a, b, k] = _inverse_capacity(px, slips[k], rover)
             for c in range(slope.size):
                 load = rover.weight_n * math.cos(slope[c]) / rover.wheels
                 for k in range(slips.size):
@@ -392,74 +424,213 @@ def _fill_table(a0, a1, depth, density, slope, slips, rover, snow, status, wheel
                     wheel[a, b, c, k, 3] = t
 
 
-def build_rover_table(rover, snow, depth_max_m=4.0, n_depth=64, density_min_kg_m3=50.0,
-                      density_max_kg_m3=600.0, n_density=48, slope_max_deg=45.0, n_slope=9, threads=None):
+def build_rover_table(rover, snow, depth_max_m=4.0, n_zw=48, density_min_kg_m3=50.0,
+                      density_max_kg_m3=600.0, n_density=48, slope_max_deg=45.0, n_slope=10, threads=None):
     """Precompute the wheel solutions :func:`rover_point_table` interpolates.
 
     Parameters
     ----------
     rover : RoverParams, snow : SnowParams
-    depth_max_m : float         deepest tabulated snow [m]; deeper pixels take the direct solve
-    n_depth : int               depth nodes, uniform in depth^(1/DEPTH_POWER) on [0, depth_max_m]
+    depth_max_m : float         the z_w axis ends at the z_w of depth_max_m of density_min_kg_m3
+                                snow [m]; pixels with a larger z_w take the direct solve
+    n_zw : int                  z_w nodes, uniform in asinh(z_w / ZW_SCALE_M)
     density_min_kg_m3, density_max_kg_m3 : float  tabulated density range [kg/m^3]
-    n_density : int             density nodes, uniform
+    n_density : int             density nodes, uniform in 1 / density
     slope_max_deg : float       steepest tabulated slope [degrees]
-    n_slope : int               slope nodes, uniform in cos(slope) on [0, slope_max_deg]; 9, not 5:
-                                8x fewer benchmark pixels > 0.5 % off the direct pull (figure 4)
+    n_slope : int               slope nodes, uniform in cos(slope) on [0, slope_max_deg]
     threads : int or None       build threads (default: all CPUs)
 
     Returns
     -------
     RoverTable
-        For :func:`rover_point_table`, with one wheel solve per (depth, density, slope,
-        slip node); the defaults make 27,648 x 29 for max_slip = 0.9.
+        For :func:`rover_point_table`, with one wheel solve per (z_w, density, slope, slip
+        node); the defaults make 23,040 x 29 for max_slip = 0.9.
     """
-    depth = depth_max_m * np.linspace(0.0, 1.0, n_depth) ** DEPTH_POWER
-    density = np.linspace(density_min_kg_m3, density_max_kg_m3, n_density)
+    zw_max = wong_max_sinkage(depth_max_m, density_min_kg_m3, rover.wheel_width_m)
+    zw = ZW_SCALE_M * np.sinh(np.linspace(0.0, math.asinh(zw_max / ZW_SCALE_M), n_zw))
+    # Uniform in 1 / density: at a given load the Wong law fixes -ln(1 - z / z_w) ~ 1 / P_w.
+    density = 1.0 / np.linspace(1.0 / density_min_kg_m3, 1.0 / density_max_kg_m3, n_density)
     # Uniform in the wheel load, which goes as cos(slope).
     slope = np.arccos(np.linspace(1.0, math.cos(math.radians(slope_max_deg)), n_slope))
     slips = slip_nodes(rover.max_slip)
-    shape = (n_depth, n_density, n_slope, slips.size)
+    shape = (n_zw, n_density, n_slope, slips.size)
     status = np.empty(shape, np.int8)
     wheel = np.empty(shape + (4,))
+    inv_capacity = np.empty((n_zw, n_density, slips.size))
     threads = threads or os.cpu_count() or 1
-    edges = np.linspace(0, n_depth, min(threads * 4, n_depth) + 1).astype(int)
+    edges = np.linspace(0, n_zw, min(threads * 4, n_zw) + 1).astype(int)
     with ThreadPoolExecutor(threads) as pool:  # _fill_table is nogil
-        jobs = [pool.submit(_fill_table, int(a0), int(a1), depth, density, slope, slips, rover, snow,
-                            status, wheel)
+        jobs = [pool.submit(_fill_table, int(a0), int(a1), zw, density, slope, slips, rover, snow,
+                            status, wheel, inv_capacity)
                 for a0, a1 in zip(edges[:-1], edges[1:])]
         for job in jobs:
             job.result()
     buried = ((status == WHEEL_BURIED) | (status == WHEEL_INVALID)).any(axis=3).astype(np.int8)
-    return RoverTable(float(depth_max_m), float(density_min_kg_m3), float(density_max_kg_m3),
-                      float(np.radians(slope_max_deg)), slips, status,
-                      buried, wheel, rover, snow)
+    return RoverTable(float(zw_max), float(density_min_kg_m3), float(density_max_kg_m3),
+                      float(np.radians(slope_max_deg)), slips, status, buried, wheel, inv_capacity,
+                      np.array([_grouser_switch_sinkage(i, rover) for i in slips]), rover, snow)
 
 
 @njit(cache=True, nogil=True)
-def rover_point_table(depth_m, density_kg_m3, slope_rad, table):
+def _inverse_capacity(px, slip, rover):
+    """1 / the largest load the snow carries at this slip [1/N]: the Eq. 10 load at theta_1 =
+    90 deg (sinkage = radius), where ``balance.solve_entry_angle`` calls a heavier wheel
+    buried; 0 where the dense layer is above that depth (the wheel bottoms, never buries)."""
+    radius = rover.wheel_radius_m
+    if dense_layer_depth(px) < radius:
+        return 0.0
+    return 1.0 / wheel_forces(0.5 * math.pi, slip, radius, rover.wheel_width_m, px)[0]
+
+
+@njit(cache=True, nogil=True)
+def _grouser_switch_sinkage(slip, rover):
+    """Sinkage [m] above which the grouser rule (Eq. 15, :func:`_net_pull`) subtracts the
+    bulldozing at this slip: the rover's grouser count is then no longer above the minimum,
+    which rises with sinkage. Bisection to 1e-12 m; inf if the grousers suffice down to the axle."""
+    lo = 0.0
+    hi = rover.wheel_radius_m
+    if not rover.grousers > min_grouser_count(slip, rover.grouser_height_m, hi, rover.wheel_radius_m):
+        while hi - lo > 1e-12:
+            mid = 0.5 * (lo + hi)
+            if rover.grousers > min_grouser_count(slip, rover.grouser_height_m, mid, rover.wheel_radius_m):
+                lo = mid
+            else:
+                hi = mid
+        return hi
+    return math.inf
+
+
+@njit(cache=True, nogil=True)
+def _buried_at(depth_m, density_kg_m3, load_n, slip, inv_capacity_estimate, rover, snow):
+    """Whether the wheel is buried at this slip: from the interpolated 1 / capacity, or, within
+    CAPACITY_MARGIN of the load, from the exact capacity."""
+    x = load_n * inv_capacity_estimate
+    if abs(x - 1.0) > CAPACITY_MARGIN:
+        return x > 1.0
+    px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
+    return load_n * _inverse_capacity(px, slip, rover) > 1.0
+
+
+# Rows of the per-pixel node array of rover_point_table.
+_ROW_BURIED = 0     # weight of the buried corners
+_ROW_N_BURIED = 1   # number of buried corners
+_ROW_Z = 2          # weighted z_0, pull without bulldozing, bulldozing, torque of the others
+_ROW_PULL = 3
+_ROW_DOZING = 4
+_ROW_TORQUE = 5
+_ROW_NET = 6        # the node's net pull, z_0, torque (NaN pull: buried)
+_ROW_NET_Z = 7
+_ROW_NET_T = 8
+_ROW_UPPER = 9      # for a node to solve exactly, a bound of its pull; else -inf
+_ROW_BOTTOMED = 10  # 1 when on the dense layer
+_ROWS = 11
+
+
+@njit(cache=True, nogil=True)
+def _belly_sinkage(sinkage_m, slip, rover):
+    """Sinkage checked against the ground clearance: Eq. 14 when the rover switches it on.
+
+    Eq. 14 is the excavation of a slipping wheel; a skidding one (i < 0) excavates nothing.
+    """
+    if rover.slip_sinkage:
+        return slip_sinkage(sinkage_m, max(slip, 0.0), SLIP_SINKAGE_COEFFICIENT)
+    return sinkage_m
+
+
+@njit(cache=True, nogil=True)
+def _node_equilibrium(slips, net, z, t, bottomed, need, radius_m):
+    """:func:`equilibrium_slip` on a pull–slip curve known at the slip nodes (NaN: buried),
+    linear in between; and the node where the pull first reaches ``need`` (-1: none)."""
+    top = -math.inf
+    top_m = -1
+    cross = -1
+    for m in range(slips.size):
+        if math.isfinite(net[m]):
+            if net[m] > top:
+                top = net[m]
+                top_m = m
+            if cross < 0 and net[m] >= need:
+                cross = m
+    if cross == 0 or (cross > 0 and not math.isfinite(net[cross - 1])):
+        return Equilibrium(1, slips[cross], z[cross], net[cross], t[cross], top, int(bottomed[cross])), cross
+    if cross > 0:
+        a = cross - 1
+        frac = (need - net[a]) / (net[cross] - net[a])
+        return Equilibrium(1, slips[a] + frac * (slips[cross] - slips[a]), z[a] + frac * (z[cross] - z[a]), need,
+                           t[a] + frac * (t[cross] - t[a]), top, int(bottomed[cross])), cross
+    if top_m < 0:
+        return Equilibrium(-1, math.nan, radius_m, math.nan, math.nan, math.nan, 0), -1
+    return Equilibrium(0, slips[top_m], z[top_m], net[top_m], t[top_m], top, int(bottomed[top_m])), -1
+
+
+@njit(cache=True, nogil=True)
+def _near_threshold(eq, load_n, need, rover):
+    """Whether the GO/NOGO reason of an interpolated equilibrium is within the margins of
+    changing: the largest pull near the required pull, or at i* the sinkage near the
+    clearance or the torque near the motor limit."""
+    if eq.found == -1:
+        return False
+    if abs(eq.max_pull_n - need) < PULL_MARGIN * load_n:
+        return True
+    return eq.found == 1 and (
+        abs(_belly_sinkage(eq.sinkage_m, eq.slip, rover) - rover.ground_clearance_m) < SINKAGE_MARGIN_M
+        or abs(eq.torque_nm - rover.motor_torque_limit_nm) < TORQUE_MARGIN_NM)
+
+
+@njit(cache=True, nogil=True)
+def _solve_node(px, load_n, slips, m, rover, node):
+    """Replace slip node m of rover_point_table's curve by the exact wheel solve."""
+    status, z0, p, rb, torque = wheel_at_slip(px, load_n, slips[m], rover, node[_ROW_NET_Z, m])
+    node[_ROW_NET, m] = _net_pull(p, rb, slips[m], z0, rover)  # NaN when buried
+    node[_ROW_NET_Z, m] = z0
+    node[_ROW_NET_T, m] = torque
+    node[_ROW_BOTTOMED, m] = 1.0 if status == WHEEL_BOTTOMED else 0.0
+    node[_ROW_UPPER, m] = -math.inf
+
+
+@njit(cache=True, nogil=True)
+def rover_table_work(table):
+    """Scratch rows for :func:`rover_point_table` (``work``): a map allocates them once."""
+    return np.empty((_ROWS, table.slip.size))
+
+
+@njit(cache=True, nogil=True)
+def rover_point_table(depth_m, density_kg_m3, slope_rad, table, work=None):
     """:func:`rover_point` with the pull–slip curve interpolated in a :func:`build_rover_table` table.
 
     Parameters
     ----------
     depth_m, density_kg_m3, slope_rad : float  as for :func:`rover_point`
     table : RoverTable
+    work : array or None        :func:`rover_table_work` scratch rows, reused by a map's
+                                pixels (None: allocated per call)
 
     Returns
     -------
     RoverResult
         At each slip node the sinkage, pull without bulldozing, bulldozing and torque are
-        trilinear in (depth, density, slope), and the grouser rule (Eq. 15) is applied to the
-        interpolated sinkage. i* is where the net pull reaches the required pull, linear
-        between the two slip nodes around it; drawbar pull is the largest net pull over the
-        nodes. Reason, speed and energy follow as in :func:`rover_point`. At a slip node
-        where some corners are buried the wheel counts as buried if their weights sum to
-        >= 0.5, else the other corners are interpolated (the sinkage there is near the axle,
-        beyond the belly clearance of the shipped rovers). Pixels outside the table take
-        the direct solve.
+        trilinear in (asinh(z_w / ZW_SCALE_M), 1 / density, 1 - cos slope), and the grouser rule
+        (Eq. 15) is applied to the interpolated sinkage. i* is where the net pull reaches the
+        required pull, linear between the two slip nodes around it; drawbar pull is the
+        largest net pull over the nodes. Reason, speed and energy follow as in
+        :func:`rover_point`. Pixels outside the table take the direct solve.
 
     Notes
     -----
+    The pull–slip curve jumps where the wheel is buried and where the grousers start to
+    count (Eq. 15); the interpolation cannot place such a jump inside a cell. The capacity
+    (the load the snow carries at 90 deg entry angle) rises with density and falls with z_w,
+    and the load falls with slope, so a cell whose 8 corners are all buried at a node (or
+    none) holds no other pixel. Where they disagree, the pixel's burial is decided by the
+    interpolated capacity (exactly near the load), and an unburied node by the exact wheel
+    solve (:func:`wheel_at_slip` started from the interpolated sinkage). So is a node whose
+    interpolated sinkage is within SINKAGE_MARGIN_M of the grouser switch
+    (:func:`_grouser_switch_sinkage`). Either only when an upper bound of its pull (the
+    pull, without the bulldozing unless it stays on across the sinkage margin, plus a
+    margin) reaches the required pull or the largest sure pull; on figure 4's scene about
+    1 % of the pixels take one or two such solves. The whole pixel takes the direct solve
+    when its GO/NOGO reason is within the margins of changing (:func:`_near_threshold`).
+
     Call it from a ``nogil`` njit loop and run blocks on threads: numba's ``prange`` cannot
     pass this NamedTuple (nested records) into its parallel loop body.
     """
@@ -468,9 +639,15 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table):
     if not _valid_inputs(depth_m, density_kg_m3, slope_rad):
         return _invalid()
     density_kg_m3 = _column_density(depth_m, density_kg_m3)
-    nd, nr, ns, ni = table.status.shape
-    u = (depth_m / table.depth_max_m) ** (1.0 / DEPTH_POWER) * (nd - 1)
-    v = (density_kg_m3 - table.density_min_kg_m3) / (table.density_max_kg_m3 - table.density_min_kg_m3) * (nr - 1)
+    zw = wong_max_sinkage(depth_m, density_kg_m3, rover.wheel_width_m)
+    # Locals, not table.x in the loops: every access of an array field of the record costs
+    # an atomic reference-count pair.
+    status, wheel, buried, slips = table.status, table.wheel, table.buried, table.slip
+    inv_capacity, switch_sinkage = table.inv_capacity, table.switch_sinkage
+    nd, nr, ns, ni = status.shape
+    u = math.asinh(zw / ZW_SCALE_M) / math.asinh(table.zw_max_m / ZW_SCALE_M) * (nd - 1)
+    inv_min = 1.0 / table.density_min_kg_m3
+    v = (inv_min - 1.0 / density_kg_m3) / (inv_min - 1.0 / table.density_max_kg_m3) * (nr - 1)
     w = (1.0 - math.cos(slope_rad)) / (1.0 - math.cos(table.slope_max_rad)) * (ns - 1)
     if not (u <= nd - 1 and 0.0 <= v <= nr - 1 and w <= ns - 1):
         return rover_point(depth_m, density_kg_m3, slope_rad, rover, snow)
@@ -481,63 +658,97 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table):
     fv = v - j
     fw = w - k
     # Accumulate the 8 corners node by node (slip is the contiguous axis); buried corners
-    # are left out and their weight summed.
-    acc = np.zeros((5, ni))
-    buried, z, pull, dozing, torque = acc[0], acc[1], acc[2], acc[3], acc[4]
+    # are left out, their weight and number summed.
+    if work is None:
+        node = np.zeros((_ROWS, ni))
+    else:  # a map's scratch rows, reused from pixel to pixel: the accumulators start at 0
+        node = work
+        node[:_ROW_NET] = 0.0
     for di in range(2):
         for dj in range(2):
             for dk in range(2):
                 wt = (fu if di else 1.0 - fu) * (fv if dj else 1.0 - fv) * (fw if dk else 1.0 - fw)
                 a, b, c = i + di, j + dj, k + dk
-                if not table.buried[a, b, c]:  # the common case: no status to check
+                if not buried[a, b, c]:  # the common case: no status to check
                     for m in range(ni):
-                        z[m] += wt * table.wheel[a, b, c, m, 0]
-                        pull[m] += wt * table.wheel[a, b, c, m, 1]
-                        dozing[m] += wt * table.wheel[a, b, c, m, 2]
-                        torque[m] += wt * table.wheel[a, b, c, m, 3]
+                        node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
+                        node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
+                        node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
+                        node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
                     continue
                 for m in range(ni):
-                    st = table.status[a, b, c, m]
+                    st = status[a, b, c, m]
                     if st == WHEEL_INVALID:
                         return _invalid()
                     if st == WHEEL_BURIED:
-                        buried[m] += wt
-                    else:
-                        z[m] += wt * table.wheel[a, b, c, m, 0]
-                        pull[m] += wt * table.wheel[a, b, c, m, 1]
-                        dozing[m] += wt * table.wheel[a, b, c, m, 2]
-                        torque[m] += wt * table.wheel[a, b, c, m, 3]
-    slips = table.slip
+                        node[_ROW_BURIED, m] += wt
+                        node[_ROW_N_BURIED, m] += 1.0
+                        continue
+                    node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
+                    node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
+                    node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
+                    node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
+    load = rover.weight_n * math.cos(slope_rad) / rover.wheels
     need = required_pull(slope_rad, rover) / rover.wheels
-    flags = _fit_flags(depth_m, density_kg_m3, rover)
-    eq = Equilibrium(-1, math.nan, rover.wheel_radius_m, math.nan, math.nan, math.nan, 0)
-    top = -math.inf
-    top_eq = eq
-    prev_p = prev_z = prev_t = math.nan
+    net, z, t, upper = node[_ROW_NET], node[_ROW_NET_Z], node[_ROW_NET_T], node[_ROW_UPPER]
+    best_sure = -math.inf
+    unsure = False
     for m in range(ni):
-        if buried[m] >= 0.5:
-            prev_p = math.nan
+        upper[m] = -math.inf
+        node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
+        n_buried = node[_ROW_N_BURIED, m]
+        if n_buried > 0.0 and (n_buried == 8.0 or _buried_at(depth_m, density_kg_m3, load, slips[m], _bilinear(
+                inv_capacity, i, j, m, fu, fv), rover, snow)):
+            net[m] = t[m] = math.nan
+            z[m] = rover.wheel_radius_m
             continue
-        scale = 1.0 / (1.0 - buried[m])  # where some corners are buried, interpolate the others
-        z0 = z[m] * scale
-        p = _net_pull(pull[m] * scale, dozing[m] * scale, slips[m], z0, rover)
-        t = torque[m] * scale
-        bottomed = int(table.status[i, j, k, m] == WHEEL_BOTTOMED)
-        if p > top:
-            top = p
-            top_eq = Equilibrium(0, slips[m], z0, p, t, p, bottomed)
-        if eq.found != 1 and p >= need:
-            if m == 0 or not math.isfinite(prev_p):
-                eq = Equilibrium(1, slips[m], z0, p, t, p, bottomed)
-            else:
-                frac = (need - prev_p) / (p - prev_p)
-                eq = Equilibrium(1, slips[m - 1] + frac * (slips[m] - slips[m - 1]), prev_z + frac * (z0 - prev_z),
-                                 need, prev_t + frac * (t - prev_t), p, bottomed)
-        prev_p = p
-        prev_z = z0
-        prev_t = t
-    if eq.found == 1:
-        eq = Equilibrium(1, eq.slip, eq.sinkage_m, eq.pull_n, eq.torque_nm, top, eq.bottomed)
-    elif top > -math.inf:
-        eq = top_eq
-    return _outcome(eq, slope_rad, flags, rover)
+        known = 1.0 - node[_ROW_BURIED, m]
+        if known <= 0.0:  # unburied, but only corners without weight say so
+            net[m] = t[m] = z[m] = math.nan
+            upper[m] = math.inf
+            unsure = True
+            continue
+        z[m] = node[_ROW_Z, m] / known
+        p = node[_ROW_PULL, m] / known
+        rb = node[_ROW_DOZING, m] / known
+        t[m] = node[_ROW_TORQUE, m] / known
+        net[m] = _net_pull(p, rb, slips[m], z[m], rover)
+        if n_buried > 0.0:
+            # Bulldozing that stays on across the sinkage margin stays in the bound.
+            upper[m] = _net_pull(p, rb, slips[m], z[m] - BURIED_SINKAGE_MARGIN_M, rover) + BURIED_PULL_MARGIN * load
+            unsure = True
+        elif rb > 0.0 and abs(z[m] - switch_sinkage[m]) < SINKAGE_MARGIN_M:
+            upper[m] = p + PULL_MARGIN * load
+            unsure = True
+        elif net[m] > best_sure:
+            best_sure = net[m]
+    bottomed = node[_ROW_BOTTOMED]
+    if not unsure:
+        eq = _node_equilibrium(slips, net, z, t, bottomed, need, rover.wheel_radius_m)[0]
+    else:
+        px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
+        # A node matters if it could reach the required pull or the largest pull: solve the
+        # unsure nodes from the highest bound down, until the bound falls below both.
+        best = best_sure
+        while True:
+            m = np.argmax(upper)
+            if upper[m] == -math.inf or upper[m] < min(best, need):
+                break
+            _solve_node(px, load, slips, m, rover, node)
+            if net[m] > best:
+                best = net[m]
+        while True:
+            eq, cross = _node_equilibrium(slips, net, z, t, bottomed, need, rover.wheel_radius_m)
+            if not (cross > 0 and upper[cross - 1] > -math.inf):
+                break
+            _solve_node(px, load, slips, cross - 1, rover, node)  # the node below the crossing sets i*
+    if _near_threshold(eq, load, need, rover):
+        return rover_point(depth_m, density_kg_m3, slope_rad, rover, snow)
+    return _outcome(eq, slope_rad, _fit_flags(depth_m, density_kg_m3, rover), rover)
+
+
+@njit(cache=True, nogil=True)
+def _bilinear(grid, i, j, m, fu, fv):
+    """grid[., ., m] bilinear between nodes i, i + 1 and j, j + 1 at fractions fu, fv."""
+    return ((1.0 - fu) * ((1.0 - fv) * grid[i, j, m] + fv * grid[i, j + 1, m])
+            + fu * ((1.0 - fv) * grid[i + 1, j, m] + fv * grid[i + 1, j + 1, m]))

@@ -1,0 +1,73 @@
+"""The exact-solve helpers of the rover table path and the jumps they exist for."""
+
+import math
+
+import numpy as np
+import pytest
+
+from snowmap.physics.wheel.balance import WHEEL_BURIED, WHEEL_OK
+from snowmap.physics.wheel.extras import min_grouser_count
+from snowmap.physics.wheel.rover import (_grouser_switch_sinkage, _inverse_capacity,
+                                         build_rover_table, pixel_snow, rover_point, rover_point_table,
+                                         slip_nodes, wheel_at_slip)
+from snowmap.rovers import load_rover
+from snowmap.snow_presets import load_snow_preset
+
+FROSTY = load_rover("frostyboy").params
+POOR = load_snow_preset("poorly-bonded").params()
+
+
+@pytest.fixture(scope="module")
+def table():
+    return build_rover_table(FROSTY, POOR)
+
+
+@pytest.mark.parametrize("guess_factor", [0.9, 0.999, 1.001, 1.2])
+def test_warm_started_wheel_solve_equals_the_cold_one(guess_factor):
+    # 1.06 m of 140 kg/m^3 snow (z_w = 0.91 m > radius, so the wheel can bury) at 11 deg:
+    # whatever the sinkage guess, the bracketed solve must land on wheel_at_slip's root.
+    px = pixel_snow(1.061, 140.1, FROSTY.wheel_width_m, POOR)
+    load = FROSTY.weight_n * math.cos(math.radians(11.15)) / FROSTY.wheels
+    for slip in slip_nodes(FROSTY.max_slip):
+        cold = wheel_at_slip(px, load, slip, FROSTY)
+        guess = min(cold[1] * guess_factor, 0.99 * FROSTY.wheel_radius_m)
+        warm = wheel_at_slip(px, load, slip, FROSTY, guess)
+        assert warm[0] == cold[0]
+        if cold[0] == WHEEL_OK:
+            np.testing.assert_allclose(warm[1:], cold[1:], rtol=1e-7, atol=1e-7)
+
+
+def test_capacity_is_where_the_wheel_buries():
+    # solve_entry_angle calls a wheel buried when the 90 deg entry angle cannot carry the
+    # load: 0.1 % either side of 1 / _inverse_capacity must give OK and BURIED.
+    px = pixel_snow(1.061, 140.1, FROSTY.wheel_width_m, POOR)
+    for slip in (0.0, 0.45, 0.5, 0.9):
+        capacity = 1.0 / _inverse_capacity(px, slip, FROSTY)
+        assert wheel_at_slip(px, 0.999 * capacity, slip, FROSTY)[0] == WHEEL_OK
+        assert wheel_at_slip(px, 1.001 * capacity, slip, FROSTY)[0] == WHEEL_BURIED
+    # Shallower than the radius the dense layer stops the wheel first: never buried.
+    assert _inverse_capacity(pixel_snow(0.2, 140.1, FROSTY.wheel_width_m, POOR), 0.5, FROSTY) == 0.0
+
+
+def test_grouser_switch_sinkage_brackets_the_eq15_rule():
+    # FrostyBoy's 68 grousers stop counting (bulldozing on) just above the switch sinkage.
+    for slip in (-0.5, 0.0, 0.3):
+        z = _grouser_switch_sinkage(slip, FROSTY)
+        assert 0.0 < z < FROSTY.wheel_radius_m
+        count = [min_grouser_count(slip, FROSTY.grouser_height_m, s, FROSTY.wheel_radius_m)
+                 for s in (z - 1e-9, z + 1e-9)]
+        assert count[0] < FROSTY.grousers <= count[1]
+    # At slip 0.5 Eq. 15 asks 2 pi (1 - 0.5) / (h / r) = 62.8 grousers even at the axle
+    # (z = r, gap = h / r = 0.05): they always count.
+    assert _grouser_switch_sinkage(0.5, FROSTY) == math.inf
+
+
+def test_table_follows_burial_and_grouser_jumps(table):
+    # Figure 4's former worst pixel: at slip 0.5, 7 of the 8 cell corners are buried and the
+    # eighth counts its grousers (-23 N); the direct solve is buried there, so the pull is
+    # the bulldozed -2119 N, which the old table reported as -119 N. Now within 0.5 %.
+    for h, rho, deg in [(1.061, 140.1, 11.15), (1.0729, 154.44, 9.768), (1.0482, 134.72, 27.04)]:
+        d = rover_point(h, rho, math.radians(deg), FROSTY, POOR)
+        t = rover_point_table(h, rho, math.radians(deg), table)
+        assert t.reason == d.reason
+        assert abs(t.drawbar_pull_n - d.drawbar_pull_n) <= 0.005 * abs(d.drawbar_pull_n)
