@@ -102,9 +102,8 @@ def main(argv=None) -> int:
         if "rover" in wanted:
             results["rover"] = measure("rover", cases.rover_map)
         sides = sorted({*(cases.SCALING_SIDES if "scaling" in wanted else ()),
-                        *(cases.MEMORY_SIDES if "memory" in wanted else ()),
-                        *((cases.E2E_SIDE,) if "e2e" in wanted else ())})
-        if sides:
+                        *(cases.MEMORY_SIDES if "memory" in wanted else ())})
+        if sides or "e2e" in wanted:
             runs, e2e = cases.map_runs(work, sides, "e2e" in wanted, args.keep,
                                        cases.SCALING_REPEATS if "scaling" in wanted else 1)
             if e2e is not None:

@@ -44,7 +44,7 @@ E2E_SIDE = 8192
 MEMORY_SIDES = (4096, 16384)
 SCALING_SIDES = (1024, 2048, 4096, 8192, 16384)
 E2E_REPEATS = 3
-SCALING_REPEATS = 2          # runs per size in figure 5 (best of); <= E2E_REPEATS
+SCALING_REPEATS = 2          # runs per size in figure 5 (best of)
 GIB = 1024 ** 3
 DASK_OPTIONS = (("--engine", "dask", "--scheduler", "threads"), ("--engine", "dask"))
 
@@ -235,8 +235,8 @@ def read_and_compute(scenario_path: Path, compute: bool) -> float:
     return time.perf_counter() - start
 
 
-def end_to_end(scenario: Path, output: Path, work: Path) -> tuple[Section, list[ChildRun]]:
-    """Figure 2: `snowmap run` on the 8192^2 scene against the I/O floor; also the runs."""
+def end_to_end(scenario: Path, output: Path, work: Path) -> Section:
+    """Figure 2: `snowmap run` on the 8192^2 scene against the I/O floor."""
     floor_out = work / "floor-out"
     runs, floors = [], []
     for _ in range(E2E_REPEATS):  # interleaved, so that a busy spell hits both alike
@@ -292,7 +292,7 @@ def end_to_end(scenario: Path, output: Path, work: Path) -> tuple[Section, list[
     ]
     return Section(f"End-to-end `snowmap run` at {E2E_SIDE}^2 against the I/O floor",
                    f"{best:.1f} s = {ratio:.2f}x the floor ({floor:.1f} s)", "<= 1.25x the floor",
-                   verdict, f"{BENCH} --only e2e", lines), runs
+                   verdict, f"{BENCH} --only e2e", lines)
 
 
 def peak_memory(runs: dict[int, ChildRun]) -> Section:
@@ -337,7 +337,7 @@ def scaling(runs: dict[int, ChildRun]) -> Section:
                                  f"{drift:.2f}x that from 16 to 64 Mpx ({low:.3f}); R^2 {r2:.4f}")
     lines = [
         f"`snowmap run` per size (same scenario as figure 2), whole process, best of "
-        f"{SCALING_REPEATS} runs (at 8192^2 the first {SCALING_REPEATS} runs of figure 2).",
+        f"{SCALING_REPEATS} runs, the sizes mapped in turns.",
         "",
         "| scene | Mpx | time [s] | s per Mpx | fit a + b N [s] |",
         "|---|---|---|---|---|",
@@ -451,22 +451,22 @@ def rover_map() -> Section:
 
 
 def map_runs(work: Path, sides, with_e2e: bool, keep: bool, repeats: int = SCALING_REPEATS):
-    """Generate each scene and map it with `snowmap run`: the runs by side, and figure 2.
+    """Generate the scenes and map them with `snowmap run`: the runs by side, and figure 2.
 
-    Each side is mapped ``repeats`` times; with figure 2, the 8192^2 scene is mapped
-    E2E_REPEATS times against the floor, and its first ``repeats`` runs stand for the side,
-    so that every side's time is the best of as many runs.
+    Each of ``sides`` is mapped ``repeats`` times in rounds over all of them, so that a busy
+    spell of the machine falls on several sizes rather than on every run of one. With
+    figure 2, the 8192^2 scene is first mapped E2E_REPEATS times against the floor: those
+    runs are figure 2's, so in figure 5 every side's time is the best of as many runs.
     """
-    runs: dict[int, ChildRun] = {}
-    e2e = None
-    for side in sides:
-        scenario, output = _scene(work, side)
-        if with_e2e and side == E2E_SIDE:
-            e2e, done = end_to_end(scenario, output, work)
-        else:
-            done = [run_map(scenario, output) for _ in range(repeats)]
-        runs[side] = ChildRun(min(r.seconds for r in done[:repeats]),
-                              max(r.peak_rss_bytes for r in done))
-        if not keep:
+    scenes = {side: _scene(work, side) for side in sorted({*sides, *((E2E_SIDE,) if with_e2e else ())})}
+    e2e = end_to_end(*scenes[E2E_SIDE], work) if with_e2e else None
+    done = {side: [] for side in sides}
+    for _ in range(repeats):
+        for side in sides:
+            done[side].append(run_map(*scenes[side]))
+    runs = {side: ChildRun(min(r.seconds for r in d), max(r.peak_rss_bytes for r in d))
+            for side, d in done.items()}
+    if not keep:
+        for scenario, _ in scenes.values():
             shutil.rmtree(scenario.parent, ignore_errors=True)
     return runs, e2e
