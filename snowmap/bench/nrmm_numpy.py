@@ -55,7 +55,9 @@ def nrmm_numpy(depth_m, density_kg_m3, slope_rad, vehicle, chains, substrate: in
     pw = sinkage.STRENGTH_PER_DENSITY_KPA * rho
     unloaded = np.exp(-v.contact_pressure_kpa / pw)  # 1 - z / z_w
     z = np.where(pw <= 0.0, zw, zw * (1.0 - unloaded))
-    fraction = np.where(pw <= 0.0, 1.0, 1.0 - (1.0 + v.contact_pressure_kpa / pw) * unloaded)
+    with np.errstate(invalid="ignore"):
+        ratio = v.contact_pressure_kpa / pw
+        fraction = np.where((pw <= 0.0) | (ratio > 700.0), 1.0, 1.0 - (1.0 + ratio) * unloaded)
     mr = np.where(zw <= 0.0, 0.0, 2.0 * v.width_m * zw * pw * fraction * 1000.0)
     mr = mr * v.axles * resistance.COMPACTION_DRAG_RATIO
     z = np.where(snow, z, 0.0)

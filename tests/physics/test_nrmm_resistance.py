@@ -87,6 +87,7 @@ def test_compaction_bracket_wong():
     pressure = 9.672 * 5.29574
     assert compaction_work_fraction_wong(pressure, 9.672) == pytest.approx(0.968440, abs=1e-6)
     assert compaction_work_fraction_wong(10.0, 0.0) == 1.0  # no strength: z_f = z_w
+    assert compaction_work_fraction_wong(10.0, 1e-314) == 1.0  # P_c/P_w = inf: the limit, not NaN
 
 
 @given(st.floats(1.0, 500.0), st.floats(1.0, 50.0))

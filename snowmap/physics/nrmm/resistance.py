@@ -300,7 +300,9 @@ def compaction_work_fraction_wong(pressure_kpa, strength_kpa):
     already needs and no logarithm (the slowest libm call of a map pixel). It tends to 1,
     the limit of Eq. 23, as P_c/P_w grows.
     """
-    if strength_kpa <= 0.0:
+    # Beyond P_c/P_w = 700, (1 + P_c/P_w) exp(-P_c/P_w) < 1e-301: the bracket is 1 to double
+    # precision, and inf * 0 (a strength that underflows) is not NaN.
+    if strength_kpa <= 0.0 or pressure_kpa / strength_kpa > 700.0:
         return 1.0
     return 1.0 - (1.0 + pressure_kpa / strength_kpa) * math.exp(-pressure_kpa / strength_kpa)
 
