@@ -64,8 +64,9 @@ def test_grouser_switch_sinkage_brackets_the_eq15_rule():
 
 def test_table_follows_burial_and_grouser_jumps(table):
     # Figure 4's former worst pixel: at slip 0.5, 7 of the 8 cell corners are buried and the
-    # eighth counts its grousers (-23 N); the direct solve is buried there, so the pull is
-    # the bulldozed -2119 N, which the old table reported as -119 N. Now within 0.5 %.
+    # eighth counts its grousers (-23 N). The direct solve is buried at that node, so the
+    # largest pull is that of the bulldozed nodes below it, -2119 N for the rover, which the
+    # old table reported as -119 N. Now within 0.5 %.
     for h, rho, deg in [(1.061, 140.1, 11.15), (1.0729, 154.44, 9.768), (1.0482, 134.72, 27.04)]:
         d = rover_point(h, rho, math.radians(deg), FROSTY, POOR)
         t = rover_point_table(h, rho, math.radians(deg), table)
