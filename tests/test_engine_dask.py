@@ -108,3 +108,27 @@ def test_an_unreachable_scheduler_is_a_user_error(scene, tmp_path, monkeypatch):
         run_scenario(scenario.with_overrides(output=tmp_path / "out", engine="dask",
                                              scheduler="tcp://127.0.0.1:9"),
                      progress=False, echo=quiet)
+
+
+def test_a_run_waits_for_workers_that_join_after_it_starts(scene, outputs, tmp_path):
+    # As with dask-jobqueue's cluster.scale(): the scheduler is up, its workers come later.
+    distributed = pytest.importorskip("distributed")
+    folder, scenario = scene
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        cluster.scale(1)
+        run_scenario(scenario.with_overrides(output=tmp_path / "late", engine="dask",
+                                             scheduler=cluster.scheduler_address),
+                     progress=False, echo=quiet)
+    for reference in sorted(outputs["blocks"].glob("*.tif")):
+        np.testing.assert_array_equal(pixels(tmp_path / "late" / reference.name), pixels(reference))
+
+
+def test_a_scheduler_without_workers_is_a_user_error(scene, tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    folder, scenario = scene
+    monkeypatch.setattr(dask_engine, "WORKER_TIMEOUT_S", 0.5)
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        with pytest.raises(UserError, match="no worker joined within 0.5 s"):
+            run_scenario(scenario.with_overrides(output=tmp_path / "out", engine="dask",
+                                                 scheduler=cluster.scheduler_address),
+                         progress=False, echo=quiet)

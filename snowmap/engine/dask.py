@@ -30,8 +30,10 @@ from __future__ import annotations
 import collections
 import contextlib
 import logging
+import math
 import os
 import threading
+import time
 import uuid
 
 import numba
@@ -46,6 +48,11 @@ THREADS = "threads"
 # busy while the client writes, and bounds memory to about 2 result blocks per thread.
 IN_FLIGHT_PER_THREAD = 2
 CONNECT_TIMEOUT = "30s"  # to an existing scheduler
+# How long a run waits for the first worker of an existing scheduler: batch systems start
+# workers after the scheduler (dask-jobqueue's scale(), a SLURM job's srun).
+WORKER_TIMEOUT_S = 600.0
+# Seconds between looks at the scheduler's worker count: workers that join later get work.
+WORKER_POLL_S = 1.0
 
 log = logging.getLogger("snowmap")
 
@@ -65,27 +72,32 @@ def compute_windows(job: Job, scenario: Scenario, windows):
     run = uuid.uuid4().hex
     pending = collections.deque()
     try:
-        threads = sum(client.nthreads().values())
-        if threads == 0:
-            raise UserError(f"dask scheduler {scenario.scheduler}: no workers connected")
+        _wait_for_workers(client, scenario.scheduler)
         job_future = client.scatter(job, broadcast=True)
         scenario_future = client.scatter(scenario, broadcast=True)
         queue = iter(windows)
+        in_flight = 0
+        polled = -math.inf
 
-        def submit_next():
-            window = next(queue, None)
-            if window is not None:
+        def submit_up_to(limit):
+            while len(pending) < limit:
+                window = next(queue, None)
+                if window is None:
+                    return
                 # pure=False: nothing is cached by key; each window is computed once.
                 pending.append((window, client.submit(compute_window, job_future,
                                                       scenario_future, window, run, pure=False)))
 
-        for _ in range(IN_FLIGHT_PER_THREAD * threads):
-            submit_next()
-        while pending:
+        while True:
+            if time.monotonic() - polled > WORKER_POLL_S:
+                in_flight = IN_FLIGHT_PER_THREAD * max(1, sum(client.nthreads().values()))
+                polled = time.monotonic()
+            submit_up_to(in_flight)
+            if not pending:
+                break
             window, future = pending.popleft()
             results = future.result()
             future.release()
-            submit_next()
             yield window, results
     finally:
         client.cancel([future for _, future in pending])
@@ -94,6 +106,18 @@ def compute_windows(job: Job, scenario: Scenario, windows):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _wait_for_workers(client, scheduler) -> None:
+    """Return once the scheduler has a worker; an error after ``WORKER_TIMEOUT_S`` without."""
+    if client.nthreads():
+        return
+    log.info("dask: waiting up to %g s for the first worker of %s", WORKER_TIMEOUT_S, scheduler)
+    try:
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+    except TimeoutError:
+        raise UserError(f"dask scheduler {scheduler}: no worker joined within "
+                        f"{WORKER_TIMEOUT_S:g} s") from None
 
 
 def compute_window(job: Job, scenario: Scenario, window, run: str) -> dict:
