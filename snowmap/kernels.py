@@ -6,7 +6,7 @@ the same scalar functions as ``snowmap point``, which is why their results agree
 last bit.
 
 Conventions for the output blocks (see :data:`NRMM_PRODUCTS`):
-- NaN in depth, slope or (where there is snow) density means nodata: every float output is
+- NaN in depth, slope or (under a possible snow depth, > 0) density means nodata: every float output is
   NaN, ``nogo`` is ``NOGO_NODATA`` and ``reason`` is ``REASON_NODATA``.
 - A physically impossible input (negative or infinite depth, density outside (0, 917])
   is nodata in every band except ``reason``, which records ``REASON_INVALID``.
@@ -26,7 +26,7 @@ from numba import njit, prange
 from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO, REASON_INVALID, REASON_NODATA
 from snowmap.physics.nrmm.model import nrmm_base, nrmm_with_chains
 from snowmap.physics.wheel.rover import rover_point_table, rover_table_work
-from snowmap.physics.snow import bulk_density_sturm2010
+from snowmap.physics.snow import MAX_SNOW_DEPTH_M, bulk_density_sturm2010
 
 # Output bands of the NRMM kernel: float32 bands, then uint8 bands (see `nrmm_kernel`).
 NRMM_FLOAT_PRODUCTS = ("speed", "sinkage", "resistance", "drawbar")
@@ -38,9 +38,11 @@ VALID_NODATA = 255  # valid_range band value where the pixel is nodata
 
 @njit(cache=True, nogil=True)
 def _is_nodata(depth_m, density_kg_m3, slope_rad):
-    # A snow-free pixel (depth 0) needs no density: SWE / depth is NaN there.
+    # A missing density matters only under a possible snow depth: a snow-free pixel (depth 0,
+    # where SWE / depth is NaN) needs none, and an impossible depth (negative, where the
+    # Sturm density is NaN) is invalid input whatever the density.
     return (math.isnan(depth_m) or math.isnan(slope_rad)
-            or (math.isnan(density_kg_m3) and depth_m != 0.0))
+            or (math.isnan(density_kg_m3) and 0.0 < depth_m <= MAX_SNOW_DEPTH_M))
 
 
 @njit(cache=True, nogil=True)

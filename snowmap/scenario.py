@@ -13,6 +13,7 @@ from pathlib import Path
 
 from snowmap.codes import MODELS, SUBSTRATES, SURFACES
 from snowmap.errors import UserError
+from snowmap.physics.snow import STURM2010_DOY_MAX, STURM2010_DOY_MIN, snow_class_code
 from snowmap.tomlfile import read_toml
 
 CHAIN_CHOICES = {"none": ("nochains",), "with": ("chains",), "both": ("nochains", "chains")}
@@ -21,6 +22,7 @@ DEPTH_UNITS = ("m", "cm", "mm")
 DENSITY_UNITS = ("kg/m3", "g/cm3")
 SWE_UNITS = ("mm", "m", "kg/m2")
 SLOPE_MODES = ("steepest", "level")
+ROVER_SNOW_DEFAULT = "poorly-bonded"  # shear preset of configs/snow (rover seed Table 3)
 
 
 class ScenarioError(UserError):
@@ -54,7 +56,7 @@ class Scenario:
     chains: str = "both"
     surface: str = "undisturbed"
     substrate: str = "soil"
-    snow: str = "poorly-bonded"   # rover runs: shear preset of configs/snow (rover seed Table 3)
+    snow: str | None = None       # rover runs only: shear preset (default ROVER_SNOW_DEFAULT)
     engine: str = "blocks"
     scheduler: str | None = None
     block_size: int = 1024
@@ -65,9 +67,24 @@ class Scenario:
     def chain_scenarios(self) -> tuple[str, ...]:
         return CHAIN_CHOICES[self.chains]
 
+    @property
+    def snow_preset(self) -> str:
+        """The shear preset of a rover run."""
+        return self.snow or ROVER_SNOW_DEFAULT
+
     def with_overrides(self, **kw) -> "Scenario":
         """A copy with the given fields replaced (CLI overrides); None values are ignored."""
+        block_size = kw.get("block_size")
+        if block_size is not None and (problem := block_size_problem(block_size)):
+            raise ScenarioError(f"block size {block_size}: {problem}")
         return replace(self, **{k: v for k, v in kw.items() if v is not None})
+
+
+def block_size_problem(block_size: int) -> str | None:
+    """Why a window size cannot be used, or None."""
+    if block_size < 64 or block_size % 16:
+        return "must be a multiple of 16, at least 64"
+    return None
 
 
 _TOP = {"name": str, "description": str, "vehicle": str, "model": str, "chains": str,
@@ -114,8 +131,8 @@ def scenario_from_table(table: dict, path: Path) -> Scenario:
     for key, choices in _CHOICES.items():
         if key in table:
             _choice(path, key, table[key], choices)
-    if table.get("block_size", 1024) < 64 or table.get("block_size", 1024) % 16:
-        raise ScenarioError(f"{path}: field 'block_size' must be a multiple of 16, at least 64")
+    if "block_size" in table and (problem := block_size_problem(table["block_size"])):
+        raise ScenarioError(f"{path}: field 'block_size' {problem}, got {table['block_size']}")
 
     raw = table["inputs"]
     _check_table(path, raw, _INPUTS, "inputs.")
@@ -135,6 +152,15 @@ def scenario_from_table(table: dict, path: Path) -> Scenario:
         for key in _STURM:
             if key not in sturm:
                 raise ScenarioError(f"{path}: missing field 'inputs.sturm.{key}'")
+        try:
+            snow_class_code(sturm["snow_class"])
+        except UserError as exc:
+            raise ScenarioError(f"{path}: field 'inputs.sturm.snow_class': {exc}") from None
+        if not STURM2010_DOY_MIN <= sturm["day_of_year"] <= STURM2010_DOY_MAX:
+            raise ScenarioError(
+                f"{path}: field 'inputs.sturm.day_of_year' must be in {STURM2010_DOY_MIN}.."
+                f"{STURM2010_DOY_MAX} (1 October to 30 June, Sturm et al. 2010), "
+                f"got {sturm['day_of_year']}")
 
     base = path.parent
 

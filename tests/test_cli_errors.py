@@ -92,6 +92,9 @@ CASES = [
     ("unknown vehicle key", dict(vehicle="unknown_key"), "{unknown_key}: unknown field 'colour'"),
     ("unknown vehicle", dict(vehicle="tractor9000"), "unknown vehicle 'tractor9000'"),
     ("unwritable output", dict(out="blocker/sub"), "output folder '{blocker}/sub' cannot be written"),
+    ("block size 0", dict(extra=("--block-size", "0")), "block size 0: must be a multiple of 16"),
+    ("snow preset for a truck", dict(extra=("--snow", "well-bonded")),
+     "field 'snow' applies to rovers only, and hemtt is an NRMM vehicle"),
 ]
 
 

@@ -13,6 +13,7 @@ from snowmap.codes import (MODEL_LEGACY, MODEL_UPDATED, NOGO_NODATA, REASON_INVA
                            REASON_NODATA, SUBSTRATE_SOIL, SURFACE_UNDISTURBED)
 from snowmap.kernels import run_nrmm_block
 from snowmap.physics.nrmm.model import inputs_valid, nrmm_point
+from snowmap.vehicles import load_vehicle
 from strategies import vehicles
 
 SHAPE = (6, 7)
@@ -31,7 +32,7 @@ def test_kernel_bounds_and_codes(depth, density, slope, vehicle, chains, model):
     vmax_kmh = vehicle.max_speed_ms * 3.6
     for (i, j), d in np.ndenumerate(depth):
         rho, s = density[i, j], slope[i, j]
-        if math.isnan(d) or math.isnan(s) or (math.isnan(rho) and d != 0.0):
+        if math.isnan(d) or math.isnan(s) or (math.isnan(rho) and 0.0 < d <= 50.0):
             assert out["reason"][i, j] == REASON_NODATA and out["nogo"][i, j] == NOGO_NODATA
             assert math.isnan(out["speed"][i, j])
         elif not inputs_valid(d, rho, s, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, model):
@@ -46,6 +47,17 @@ def test_kernel_bounds_and_codes(depth, density, slope, vehicle, chains, model):
             assert out["valid_range"][i, j] in (0, 1)
             r = nrmm_point(d, rho, s, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, chains, model, vehicle)
             assert out["speed"][i, j] == np.float32(r.speed_kmh)
+
+
+def test_an_impossible_depth_is_invalid_even_without_a_density():
+    # The Sturm density of a negative depth is NaN: the pixel is invalid input, not nodata,
+    # so that --strict and the summary's invalid_input count see it.
+    depth = np.array([[-0.5, math.inf, 60.0, 0.5]])
+    density = np.full(depth.shape, math.nan)
+    out, = run_nrmm_block(depth, density, np.zeros(depth.shape), load_vehicle("hemtt").params,
+                          (0,), MODEL_UPDATED, SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
+    assert out["reason"].tolist() == [[REASON_INVALID] * 3 + [REASON_NODATA]]
+    assert (out["nogo"] == NOGO_NODATA).all() and np.isnan(out["speed"]).all()
 
 
 @settings(max_examples=30, deadline=None)

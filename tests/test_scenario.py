@@ -41,6 +41,11 @@ BAD = [
     (GOOD.replace('output = "out/t"', 'output = "out/t"\nblock_size = 100'),
      "field 'block_size' must be a multiple of 16, at least 64"),
     (GOOD.replace('output = "out/t"', 'output = 3'), "field 'output' must be str, got 3"),
+    (GOOD.replace('density = "density.tif"', '[inputs.sturm]\nsnow_class = "maritime"\nday_of_year = 200'),
+     "field 'inputs.sturm.day_of_year' must be in -92..182 (1 October to 30 June, Sturm et al. "
+     "2010), got 200"),
+    (GOOD.replace('density = "density.tif"', '[inputs.sturm]\nsnow_class = "slush"\nday_of_year = 20'),
+     "field 'inputs.sturm.snow_class': snow class 'slush': expected one of"),
     ("name = ", "not valid TOML"),
 ]
 
@@ -53,6 +58,14 @@ def test_bad_scenarios_give_one_line_naming_file_and_field(tmp_path, text, messa
     assert str(err.value).startswith(f"{path}: ")
     assert message in str(err.value)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("block_size", [0, -5, 100])
+def test_a_bad_block_size_override_is_refused(tmp_path, block_size):
+    # The CLI's --block-size goes through with_overrides, not through the file's checks.
+    scenario = load_scenario(write(tmp_path, GOOD))
+    with pytest.raises(ScenarioError, match=f"^block size {block_size}: must be a multiple of 16"):
+        scenario.with_overrides(block_size=block_size)
 
 
 def test_missing_scenario_file(tmp_path):

@@ -7,8 +7,8 @@ from pathlib import Path
 
 from snowmap.codes import MODELS, SUBSTRATES, SURFACES
 from snowmap.commands.run import add_run_options, overrides
-from snowmap.scenario import (CHAIN_CHOICES, DENSITY_UNITS, DEPTH_UNITS, SLOPE_MODES, SWE_UNITS,
-                              scenario_from_table)
+from snowmap.scenario import (CHAIN_CHOICES, DENSITY_UNITS, DEPTH_UNITS, ROVER_SNOW_DEFAULT,
+                              SLOPE_MODES, SWE_UNITS, scenario_from_table)
 
 EPILOG = """examples:
   snowmap map --depth depth.tif --density rho.tif --vehicle hemtt --out out/hemtt
@@ -42,6 +42,8 @@ def add_parser(sub):
     p.add_argument("--model", choices=tuple(MODELS), default="updated")
     p.add_argument("--surface", choices=tuple(SURFACES), default="undisturbed")
     p.add_argument("--substrate", choices=tuple(SUBSTRATES), default="soil")
+    p.add_argument("--snow", help="rovers only: shear preset of configs/snow "
+                   f"(default {ROVER_SNOW_DEFAULT})")
     add_run_options(p)
     p.set_defaults(func=run)
 
@@ -58,10 +60,12 @@ def run(args) -> int:
         if args.day_of_year is None:
             inputs["sturm"].pop("day_of_year")
     if args.out is None:
-        args.out = Path("out") / f"map-{args.vehicle}"
+        args.out = Path("out") / f"map-{Path(args.vehicle).stem}"
     table = {"name": f"map-{Path(args.vehicle).stem}", "vehicle": args.vehicle,
              "output": str(args.out), "chains": args.chains, "model": args.model,
              "surface": args.surface, "substrate": args.substrate, "inputs": inputs}
+    if args.snow is not None:
+        table["snow"] = args.snow
     scenario = scenario_from_table(table, Path("<command line>")).with_overrides(**overrides(args))
     from snowmap.engine.run import run_scenario  # heavy: rasterio, matplotlib
 

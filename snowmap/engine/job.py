@@ -21,7 +21,7 @@ from snowmap.physics.snow import snow_class_code
 from snowmap.physics.wheel.rover import build_rover_table
 from snowmap.rovers import Rover
 from snowmap.snow_presets import load_snow_preset
-from snowmap.scenario import Scenario
+from snowmap.scenario import Scenario, ScenarioError
 
 NAN = math.nan
 SCENARIO_LABELS = {"nochains": "without chains", "chains": "with chains"}
@@ -87,6 +87,9 @@ class Job:
         inputs = scenario.inputs
         sturm = inputs.sturm_snow_class is not None
         rover = isinstance(vehicle, Rover)
+        if scenario.snow is not None and not rover:
+            raise ScenarioError(f"{scenario.path}: field 'snow' applies to rovers only, and "
+                                f"{vehicle.name} is an NRMM vehicle")
         return cls(vehicle=None if rover else vehicle.params, model=MODELS[scenario.model],
                    surface=SURFACES[scenario.surface], substrate=SUBSTRATES[scenario.substrate],
                    # Tire chains do not apply to the rigid-wheel model.
@@ -94,7 +97,7 @@ class Job:
                    sturm_class=snow_class_code(inputs.sturm_snow_class) if sturm else -1,
                    sturm_day=inputs.sturm_day_of_year if sturm else 0,
                    rover_table=build_rover_table(vehicle.params,
-                                                 load_snow_preset(scenario.snow).params())
+                                                 load_snow_preset(scenario.snow_preset).params())
                    if rover else None)
 
     def product_specs(self) -> dict[str, ProductSpec]:

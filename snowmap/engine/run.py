@@ -108,7 +108,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
         if job.sturm_class < 0 and not scene.has_density:
             raise AssertionError("scenario validation guarantees a density source")
         rover = isinstance(vehicle, Rover)
-        model = f"rigid-wheel ({scenario.snow} snow)" if rover else scenario.model
+        model = f"rigid-wheel ({scenario.snow_preset} snow)" if rover else scenario.model
         tags = {"vehicle": vehicle.name, "vehicle_file": vehicle.path.name,
                 "scenario": scenario.name, "model": model,
                 "surface": scenario.surface, "substrate": scenario.substrate,
