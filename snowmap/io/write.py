@@ -31,6 +31,7 @@ from typing import Mapping
 
 import numpy as np
 import rasterio
+import rasterio.errors
 import rasterio.shutil
 
 from snowmap.errors import UserError
@@ -110,7 +111,9 @@ class OutputSet:
         and, for categorical bands, ``<name>.tif.aux.xml`` with the category names) each.
     tags : {key: value}   dataset tags of every file (vehicle, scenario, model, snowmap
         version, created...); ``product`` is set to the name.
-    overwrite : bool   replace existing files; otherwise refuse before any work.
+    overwrite : bool   replace existing files, and on commit delete the products an earlier
+        set left in the folder that this one does not write (a folder holds one run);
+        otherwise refuse before any work.
     json_files : names of small JSON files (e.g. ``summary.json``) that
         :meth:`write_json` will stage and commit with the rasters.
     extra_files : names of other files (e.g. ``fig5.png``) the caller writes itself to
@@ -151,6 +154,7 @@ class OutputSet:
             raise self._unwritable(exc.strerror) from None
         if not self.out_dir.is_dir() or not os.access(self.out_dir, os.W_OK | os.X_OK):
             raise self._unwritable("permission denied")
+        self.overwrite = overwrite
         if not overwrite:
             for path in self.paths.values():
                 if path.exists():
@@ -283,6 +287,10 @@ class OutputSet:
         for staged, _ in renames:
             if staged is not None:
                 _fsync(staged)
+        if self.overwrite:
+            # Last, after the new set is in place: a product of an earlier run that this one
+            # does not write (another chain choice, another vehicle kind) would pass for it.
+            renames += [(None, stale) for stale in self._stale_files()]
         for staged, final in renames:
             if staged is not None:
                 os.replace(staged, final)
@@ -290,6 +298,22 @@ class OutputSet:
                 with contextlib.suppress(FileNotFoundError):
                     final.unlink()
         _fsync(self.out_dir)
+
+    def _stale_files(self) -> list[Path]:
+        """Files of earlier sets in the folder that this set does not write: each GeoTIFF
+        tagged ``product`` = its name (as every set writes them), its style and sidecar."""
+        stale = []
+        for tif in sorted(self.out_dir.glob("*.tif")):
+            if tif.stem in self.specs:
+                continue
+            try:
+                with rasterio.open(tif) as ds:
+                    ours = ds.tags().get("product") == tif.stem
+            except rasterio.errors.RasterioError:
+                ours = False  # not a raster of ours: leave it alone
+            if ours:
+                stale += [tif.with_suffix(".qml"), tif.with_name(tif.name + ".aux.xml"), tif]
+        return stale
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"

@@ -204,6 +204,19 @@ def test_stale_category_sidecar_is_removed(tmp_path):
     assert not (tmp_path / "nogo.tif.aux.xml").exists()
 
 
+def test_overwrite_deletes_the_products_an_earlier_set_left(tmp_path):
+    # A run with fewer products (chains "none" after "both") must not leave the others behind.
+    write_set(tmp_path)
+    mine = tmp_path / "notes.tif"  # a user's raster in the folder: not a product, kept
+    with rasterio.open(mine, "w", driver="GTiff", width=2, height=2, count=1, dtype="uint8") as ds:
+        ds.write(np.zeros((1, 2, 2), np.uint8))
+    specs = {"speed": SPECS["speed"]}
+    with OutputSet(tmp_path, GRID, specs, TAGS, overwrite=True) as out:
+        for w in windows(GRID):
+            out.write("speed", w, np.full((w.height, w.width), 3.0))
+    assert sorted(os.listdir(tmp_path)) == ["notes.tif", "speed.qml", "speed.tif"]
+
+
 def test_json_is_committed_with_the_set(tmp_path):
     specs = {"speed": SPECS["speed"]}
     with OutputSet(tmp_path, GRID, specs, TAGS, json_files=("summary.json",)) as out:
