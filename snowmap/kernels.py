@@ -197,6 +197,35 @@ def summary_kernel(nogo, reason, speed, row_area_m2, speed_bin_kmh, pixels, area
             area_m2[k] += a
 
 
+@njit(cache=True, nogil=True)
+def comparison_kernel(nogo_without, speed_without, nogo_with, speed_with, row_area_m2, sums):
+    """Accumulate the counters of :class:`snowmap.products.ChainComparison` over a block.
+
+    Parameters
+    ----------
+    nogo_without, nogo_with : 2-D uint8 arrays
+        The nogo bands without and with chains.
+    speed_without, speed_with : 2-D float32 arrays [km/h]
+    row_area_m2 : 1-D float64 array
+        Pixel area of each row [m^2].
+    sums : float64 array of 4
+        Added to in place: pixels GO in both scenarios, the sum of their speed gains
+        [km/h], the area NOGO without and GO with chains [m^2], and the reverse [m^2].
+    """
+    ny, nx = nogo_without.shape
+    for i in range(ny):
+        a = row_area_m2[i]
+        for j in range(nx):
+            before, after = nogo_without[i, j], nogo_with[i, j]
+            if before == NOGO_GO and after == NOGO_GO:
+                sums[0] += 1.0
+                sums[1] += np.float64(speed_with[i, j]) - np.float64(speed_without[i, j])
+            elif before == NOGO_NOGO and after == NOGO_GO:
+                sums[2] += a
+            elif before == NOGO_GO and after == NOGO_NOGO:
+                sums[3] += a
+
+
 # Output bands of the rover kernel.
 ROVER_PRODUCTS = ("speed", "nogo", "reason", "sinkage", "tow_margin", "torque", "energy",
                   "valid_range")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from snowmap.codes import REASON_INVALID, REASON_NODATA, REASONS
-from snowmap.kernels import summary_kernel
+from snowmap.kernels import comparison_kernel, summary_kernel
 
 SPEED_BIN_KMH = 0.01
 SPEED_MAX_KMH = 250.0
@@ -33,8 +33,7 @@ class ScenarioSummary:
     def add(self, block: dict, pixel_area_m2: np.ndarray) -> None:
         """Add a finished block; ``pixel_area_m2`` broadcasts against the block (per row)."""
         nogo = block["nogo"]
-        row_area = np.ascontiguousarray(
-            np.broadcast_to(pixel_area_m2, nogo.shape)[:, 0], np.float64)
+        row_area = _row_area(pixel_area_m2, nogo.shape)
         pixels = np.zeros(3, np.int64)
         area = np.zeros(3)
         reason_pixels = np.zeros(256, np.int64)
@@ -79,6 +78,32 @@ class ScenarioSummary:
         }
 
 
+class ChainComparison:
+    """Accumulates, block by block, what chains change pixel by pixel.
+
+    The difference of the two scenarios' mean GO speeds would compare different sets of
+    pixels (chains add slow GO pixels and lower the mean); this compares each pixel with
+    itself.
+    """
+
+    def __init__(self):
+        self.sums = np.zeros(4)
+
+    def add(self, nochains: dict, chains: dict, pixel_area_m2: np.ndarray) -> None:
+        """Add the two scenarios' finished blocks of one window."""
+        comparison_kernel(nochains["nogo"], nochains["speed"], chains["nogo"], chains["speed"],
+                          _row_area(pixel_area_m2, nochains["nogo"].shape), self.sums)
+
+    def as_dict(self) -> dict:
+        both, gain, gained, lost = self.sums
+        return {"mean_speed_gain_where_both_go_kmh": gain / both if both else None,
+                "newly_go_km2": gained / 1e6, "newly_nogo_km2": lost / 1e6}
+
+
+def _row_area(pixel_area_m2, shape) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(pixel_area_m2, shape)[:, 0], np.float64)
+
+
 def nogo_reduction_percent(nochains: dict, chains: dict) -> float | None:
     """NOGO area removed by chains, in % of the NOGO area without chains (Fig. 5: 98 %)."""
     before = nochains["area_km2"]["nogo"]
@@ -87,17 +112,15 @@ def nogo_reduction_percent(nochains: dict, chains: dict) -> float | None:
     return 100.0 * (before - chains["area_km2"]["nogo"]) / before
 
 
-def run_summary(summaries: dict[str, ScenarioSummary], meta: dict) -> dict:
-    """The ``summary.json`` document: run metadata, one entry per scenario, comparison."""
+def run_summary(summaries: dict[str, ScenarioSummary], meta: dict,
+                comparison: ChainComparison | None = None) -> dict:
+    """The ``summary.json`` document: run metadata, one entry per scenario, and the chain
+    comparison of a run with both chain scenarios."""
     doc = {**meta, "scenarios": {name: s.as_dict() for name, s in summaries.items()}}
-    if "nochains" in doc["scenarios"] and "chains" in doc["scenarios"]:
+    if comparison is not None:
         a, b = doc["scenarios"]["nochains"], doc["scenarios"]["chains"]
-        doc["comparison"] = {
-            "nogo_reduction_percent": nogo_reduction_percent(a, b),
-            "mean_go_speed_gain_kmh": (None if a["mean_go_speed_kmh"] is None
-                                       or b["mean_go_speed_kmh"] is None
-                                       else b["mean_go_speed_kmh"] - a["mean_go_speed_kmh"]),
-        }
+        doc["comparison"] = {"nogo_reduction_percent": nogo_reduction_percent(a, b),
+                             **comparison.as_dict()}
     return doc
 
 
@@ -119,6 +142,9 @@ def format_summary(doc: dict) -> str:
             f" {s['area_km2']['nodata']:>11.3f} {_fmt(s['mean_go_speed_kmh'], '.2f'):>10}"
             f" {_fmt(s['median_go_speed_kmh'], '.2f'):>12}  {reasons}")
     if "comparison" in doc:
-        lines.append(f"NOGO reduction with chains: "
-                     f"{_fmt(doc['comparison']['nogo_reduction_percent'], '.1f')} %")
+        c = doc["comparison"]
+        lines.append(f"with chains: NOGO area {_fmt(c['nogo_reduction_percent'], '.1f')} % smaller, "
+                     f"{c['newly_go_km2']:.3f} km2 newly GO; "
+                     f"{_fmt(c['mean_speed_gain_where_both_go_kmh'], '+.2f')} km/h on average "
+                     "where both go")
     return "\n".join(lines)

@@ -149,6 +149,16 @@ def test_summary_recomputed_from_the_rasters(run):
         nogo_area[scen] = no.sum()
     assert written["comparison"]["nogo_reduction_percent"] == pytest.approx(
         100 * (nogo_area["nochains"] - nogo_area["chains"]) / nogo_area["nochains"])
+    # Each pixel against itself: the speed gain where both scenarios go, the area chains open.
+    before, after = read(folder, "nogo_nochains"), read(folder, "nogo_chains")
+    both = (before == 0) & (after == 0)
+    gain = read(folder, "comparison_speed")[both].astype(np.float64)
+    assert both.any() and (gain >= 0).all()
+    assert written["comparison"]["mean_speed_gain_where_both_go_kmh"] == pytest.approx(gain.mean(),
+                                                                                      rel=1e-6)
+    assert written["comparison"]["newly_go_km2"] == pytest.approx(
+        ((before == 1) & (after == 0)).sum() * pixel_km2, rel=1e-12)
+    assert written["comparison"]["newly_nogo_km2"] == 0.0
 
 
 def test_results_do_not_depend_on_block_size(run, tmp_path):

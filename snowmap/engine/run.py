@@ -26,7 +26,7 @@ from snowmap.errors import UserError
 from snowmap.io.read import SceneReader
 from snowmap.io.write import OutputSet
 from snowmap.plots.maps import Preview, plot_fig5
-from snowmap.products import ScenarioSummary, format_summary, run_summary
+from snowmap.products import ChainComparison, ScenarioSummary, format_summary, run_summary
 from snowmap.scenario import Scenario
 from snowmap.io.slope import pixel_size_m
 from snowmap.rovers import Rover, available_rovers, load_rover
@@ -116,6 +116,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                 **{f"input_{role}": Path(p).name for role, p in scene.paths.items()}}
         specs = job.product_specs()
         summaries = {name: ScenarioSummary(name) for name in job.chain_scenarios}
+        comparison = ChainComparison() if job.compares_chains else None
         preview = Preview(scene.grid, job.chain_scenarios)
         windows = list(scene.windows(scenario.block_size))
         with OutputSet(scenario.output, scene.grid, specs, tags, overwrite=overwrite,
@@ -132,8 +133,9 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                     if scenario.strict:
                         _refuse_invalid(block, window, scene)
                     preview.add(name, window, block)
-                if job.compares_chains:
+                if comparison is not None:
                     out.write("comparison_speed", window, results["comparison"]["speed"])
+                    comparison.add(results["nochains"], results["chains"], area)
                 bar.update()
             bar.close()
             meta = {"scenario": scenario.name, "vehicle": vehicle.name,
@@ -144,7 +146,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                              "height": scene.grid.height,
                              "transform": list(scene.grid.transform)[:6]},
                     "inputs": dict(scene.paths), "engine": scenario.engine}
-            doc = run_summary(summaries, meta)
+            doc = run_summary(summaries, meta, comparison)
             out.write_json(SUMMARY_FILE, doc)
             plot_fig5(preview, out.staged_path(FIG5_FILE), _fig5_title(vehicle, doc))
     echo(format_summary(doc))
