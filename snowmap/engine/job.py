@@ -10,7 +10,7 @@ same kernels on the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -44,8 +44,8 @@ def _nrmm_specs(label: str) -> dict[str, ProductSpec]:
         "resistance": ProductSpec("float32", NAN, f"Total motion resistance {label}", "N"),
         "drawbar": ProductSpec("float32", NAN, f"Drawbar coefficient (pull / weight) {label}",
                                "-", ramp="diverging"),
-        "valid_range": ProductSpec("uint8", 255, "Inputs outside the published validity ranges",
-                                   "-", categories={0: "inside", 1: "outside"},
+        "valid_range": ProductSpec("uint8", 255, "Inputs outside the published validity ranges "
+                                   f"{label}", "-", categories={0: "inside", 1: "outside"},
                                    colors=VALID_COLOURS),
     }
 
@@ -106,7 +106,8 @@ class Job:
         make = _nrmm_specs if self.rover_table is None else _rover_specs
         for name in self.chain_scenarios:
             for product, spec in make(SCENARIO_LABELS[name]).items():
-                specs[f"{product}_{name}"] = spec
+                # One colour ramp for a product in every scenario: equal colours, equal values.
+                specs[f"{product}_{name}"] = replace(spec, style_group=product)
         if self.compares_chains:
             specs["comparison_speed"] = COMPARISON_SPEC
         return specs

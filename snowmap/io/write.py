@@ -68,6 +68,8 @@ class ProductSpec:
     colors : {code: (r, g, b, a)}, optional   colour table of a categorical uint8/uint16 band.
     ramp : str   colour ramp of a continuous band's QGIS style: ``"speed"`` (red at 0 =
         NOGO to green at the maximum), ``"diverging"`` (about 0) or ``"sequential"``.
+    style_group : str, optional   continuous products of one group get one ramp, over the
+        range of all their values (e.g. the speed without and with chains).
     """
 
     dtype: str
@@ -77,6 +79,7 @@ class ProductSpec:
     categories: Mapping[int, str] | None = None
     colors: Mapping[int, tuple[int, int, int, int]] | None = None
     ramp: str = "sequential"
+    style_group: str | None = None
 
     def __post_init__(self):
         kind = np.dtype(self.dtype).kind
@@ -334,7 +337,10 @@ class OutputSet:
             entries = [(code, colors.get(code, (128, 128, 128, 255)), label)
                        for code, label in sorted(spec.categories.items())]
             return paletted_qml(entries)
-        vmin, vmax = self._range.get(name, (None, None))
+        group = [other for other, s in self.specs.items()
+                 if other == name or (spec.style_group is not None and s.style_group == spec.style_group)]
+        ranges = [self._range[other] for other in group if other in self._range]
+        vmin, vmax = (min(r[0] for r in ranges), max(r[1] for r in ranges)) if ranges else (None, None)
         return pseudocolor_qml(ramp_stops(spec.ramp, vmin, vmax, spec.units))
 
     def _close_staged(self):

@@ -1,5 +1,6 @@
 """OutputSet: COG round trip, styles, atomic commit (exceptions and SIGKILL), refusals."""
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -153,6 +154,24 @@ def test_qgis_styles(written):
     assert (items[0].get("value"), items[0].get("color"), items[0].get("label")) == (
         "0.0", "#d7191c", "0 km/h (NOGO)")
     assert (items[-1].get("value"), items[-1].get("color")) == ("40.0", "#1a9641")  # max speed
+
+
+def test_products_of_one_style_group_share_a_ramp(tmp_path):
+    # speed without and with chains: the same colour must mean the same speed in both maps.
+    slow = dataclasses.replace(SPECS["speed"], style_group="speed")
+    specs = {"speed_a": slow, "speed_b": slow, "alone": SPECS["sinkage"]}
+    with OutputSet(tmp_path, GRID, specs, TAGS) as out:
+        for w in windows(GRID):
+            shape = (w.height, w.width)
+            out.write("speed_a", w, np.full(shape, 10.0))
+            out.write("speed_b", w, np.full(shape, 30.0))
+            out.write("alone", w, np.full(shape, 2.0))
+
+    def top(name):
+        ramp = ET.parse(tmp_path / f"{name}.qml").getroot().find("pipe/rasterrenderer")
+        return ramp.find("rastershader/colorrampshader").findall("item")[-1].get("value")
+
+    assert top("speed_a") == top("speed_b") == "30.0" and float(top("alone")) < 10.0  # own range
 
 
 def test_exception_leaves_previous_set_intact(tmp_path):
