@@ -26,11 +26,13 @@ import rioxarray  # noqa: F401  (registers the .rio accessor used for CRS and tr
 import xarray as xr
 
 from snowmap.engine.job import Job
+from snowmap.engine.run import load_any_vehicle
 from snowmap.errors import UserError
 from snowmap.io.read import CLASS_ABSENT, DENSITY_UNITS, DEPTH_UNITS, SWE_UNITS
 from snowmap.io.slope import pixel_size_m, slope_horn
+from snowmap.rovers import Rover
 from snowmap.scenario import scenario_from_table
-from snowmap.vehicles import Vehicle, load_vehicle
+from snowmap.vehicles import Vehicle
 
 
 def _plain(da: xr.DataArray, name: str, like: xr.DataArray | None):
@@ -94,33 +96,38 @@ def _compute(job: Job, arrays: dict, names: list[str]) -> dict:
     return {n: stacked[k] for k, n in enumerate(names)}
 
 
-def mobility(depth: xr.DataArray, vehicle: str | Vehicle, *, density: xr.DataArray | None = None,
+def mobility(depth: xr.DataArray, vehicle: str | Vehicle | Rover, *,
+             density: xr.DataArray | None = None,
              swe: xr.DataArray | None = None, dem: xr.DataArray | None = None,
              sturm: tuple[str, int] | None = None, chains: str = "both",
              model: str = "updated", surface: str = "undisturbed", substrate: str = "soil",
              depth_unit: str = "m", density_unit: str = "kg/m3",
-             swe_unit: str = "mm") -> xr.Dataset:
+             swe_unit: str = "mm", snow: str | None = None) -> xr.Dataset:
     """Speed, NOGO and the other products of ``snowmap run`` for xarray rasters.
 
     Parameters
     ----------
     depth : DataArray (y, x)   snow depth in ``depth_unit``; NaN or ``_FillValue`` = nodata.
-    vehicle : str or Vehicle   a name in configs/vehicles, a vehicle file, or a loaded one.
+    vehicle : str, Vehicle or Rover   a name in configs/vehicles or configs/rovers, a vehicle
+        or rover file, or a loaded one.
     density, swe : DataArray, optional   one of them, on the depth grid (or ``sturm``).
     dem : DataArray, optional   elevation [m]; slope = steepest ascent (level without it).
     sturm : (snow_class, day_of_year), optional   density from depth by Sturm et al. (2010).
     chains : {"none", "with", "both"}
     model : {"updated", "legacy"}
     surface, substrate : scenario-wide classes (see ``snowmap.codes``).
+    snow : str, optional   rovers only: shear preset of configs/snow (default poorly-bonded).
 
     Returns
     -------
     Dataset with ``<product>_<scenario>`` variables (speed [km/h], nogo, reason, sinkage
-    [m], resistance [N], drawbar [-], valid_range) and ``comparison_speed`` when both chain
-    scenarios run, on the depth array's coordinates (CRS kept).
+    [m], resistance [N], drawbar [-], valid_range; a rover's are those of ``snowmap run``
+    with ``_nochains``) and ``comparison_speed`` when both chain scenarios run, on the
+    depth array's coordinates (CRS kept). Every variable has its ``_FillValue``, so
+    ``rio.to_raster`` writes the nodata tag.
     """
-    if not isinstance(vehicle, Vehicle):
-        vehicle = load_vehicle(vehicle)
+    if not isinstance(vehicle, (Vehicle, Rover)):
+        vehicle = load_any_vehicle(vehicle)
     # Validate the options exactly as a scenario file would be.
     inputs = {"depth": "in-memory", "depth_unit": depth_unit, "density_unit": density_unit,
               "swe_unit": swe_unit}
@@ -132,7 +139,8 @@ def mobility(depth: xr.DataArray, vehicle: str | Vehicle, *, density: xr.DataArr
         inputs["sturm"] = {"snow_class": sturm[0], "day_of_year": int(sturm[1])}
     scenario = scenario_from_table(
         {"name": "api", "vehicle": vehicle.name, "output": ".", "chains": chains,
-         "model": model, "surface": surface, "substrate": substrate, "inputs": inputs},
+         "model": model, "surface": surface, "substrate": substrate, "inputs": inputs,
+         **({} if snow is None else {"snow": snow})},
         path=Path("snowmap.api.mobility"))
     job = Job.from_scenario(scenario, vehicle)
 
@@ -154,10 +162,10 @@ def mobility(depth: xr.DataArray, vehicle: str | Vehicle, *, density: xr.DataArr
     for name, spec in specs.items():
         data_vars[name] = xr.DataArray(
             values[name].astype(spec.dtype), coords=depth2d.coords, dims=depth2d.dims,
-            attrs={"long_name": spec.description, "units": spec.units,
+            attrs={"long_name": spec.description, "units": spec.units, "_FillValue": spec.nodata,
                    **({"flag_values": list(spec.categories),
                        "flag_meanings": " ".join(v.replace(" ", "_")
-                                                 for v in spec.categories.values()),
-                       "_FillValue": spec.nodata} if spec.categorical else {})})
+                                                 for v in spec.categories.values())}
+                      if spec.categorical else {})})
     return xr.Dataset(data_vars, attrs={"vehicle": vehicle.name, "model": model,
                                         "surface": surface, "substrate": substrate})

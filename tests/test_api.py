@@ -33,6 +33,31 @@ def test_api_equals_the_geotiffs_bit_for_bit(tmp_path):
     assert ds["speed_chains"].attrs["units"] == "km/h"
 
 
+def test_api_maps_a_rover_like_snowmap_run(tmp_path):
+    paths = make_scene(tmp_path, height=30, width=40)
+    run_scenario(load_scenario(scenario_toml(tmp_path, paths, vehicle="frostyboy",
+                                             extra='snow = "well-bonded"')),
+                 progress=False, echo=lambda *_: None)
+    ds = snowmap.api.mobility(open_da(paths["depth"]), "frostyboy", snow="well-bonded",
+                              density=open_da(paths["density"]), dem=open_da(paths["dem"]))
+    names = [p.stem for p in (tmp_path / "out").glob("*.tif")]
+    assert sorted(names) == sorted(ds.data_vars) and "tow_margin_nochains" in names
+    for name in names:
+        with rasterio.open(tmp_path / "out" / f"{name}.tif") as f:
+            assert np.array_equal(f.read(1), ds[name].values, equal_nan=True), name
+
+
+def test_api_products_carry_their_nodata_to_a_geotiff(tmp_path):
+    paths = make_scene(tmp_path, height=20, width=20)
+    ds = snowmap.api.mobility(open_da(paths["depth"]), "hemtt", density=open_da(paths["density"]))
+    ds["speed_chains"].rio.to_raster(tmp_path / "speed.tif")
+    ds["nogo_chains"].rio.to_raster(tmp_path / "nogo.tif")
+    with rasterio.open(tmp_path / "speed.tif") as f:
+        assert np.isnan(f.nodata)
+    with rasterio.open(tmp_path / "nogo.tif") as f:
+        assert f.nodata == 255
+
+
 def test_api_refuses_arrays_off_the_depth_grid(tmp_path):
     paths = make_scene(tmp_path, height=20, width=20)
     depth = open_da(paths["depth"])

@@ -40,15 +40,20 @@ FIG5_FILE = "fig5.png"
 
 
 def resolve_vehicle(scenario: Scenario):
-    """The scenario's vehicle or rover: a shipped name, or a path relative to the scenario.
+    """The scenario's vehicle or rover (:func:`load_any_vehicle`, relative to the scenario)."""
+    return load_any_vehicle(scenario.vehicle,
+                            None if scenario.path is None else scenario.path.parent)
+
+
+def load_any_vehicle(name: str, base: Path | None = None):
+    """A vehicle or rover: a shipped name, or a ``.toml`` file (relative to ``base``).
 
     A rover file is told from a vehicle file by its ``wheel_radius_m`` key.
     """
-    name = scenario.vehicle
     if name.endswith(".toml"):
         path = Path(name)
-        if scenario.path is not None and not path.is_absolute():
-            path = (scenario.path.parent / path).resolve()
+        if base is not None and not path.is_absolute():
+            path = (base / path).resolve()
         try:
             is_rover = "wheel_radius_m" in tomllib.loads(path.read_text())
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
