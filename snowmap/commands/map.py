@@ -7,6 +7,7 @@ from pathlib import Path
 
 from snowmap.codes import MODELS, SUBSTRATES, SURFACES
 from snowmap.commands.run import add_run_options, overrides
+from snowmap.errors import UserError
 from snowmap.scenario import (CHAIN_CHOICES, DENSITY_UNITS, DEPTH_UNITS, ROVER_SNOW_DEFAULT,
                               SLOPE_MODES, SWE_UNITS, scenario_from_table)
 
@@ -55,6 +56,8 @@ def run(args) -> int:
         value = getattr(args, key)
         if value is not None:
             inputs[key] = str(value.resolve())
+    if args.day_of_year is not None and args.sturm is None:
+        raise UserError("--day-of-year needs --sturm (it is the day of the Sturm density model)")
     if args.sturm is not None:
         inputs["sturm"] = {"snow_class": args.sturm, "day_of_year": args.day_of_year}
         if args.day_of_year is None:

@@ -151,6 +151,8 @@ class OutputSet:
         for name in (*self.specs, *self.json_files, *self.extra_files):
             if not name or Path(name).name != name or name.startswith(STAGING_PREFIX):
                 raise ValueError(f"product or file name {name!r} is not a plain file name")
+        # A failed first run removes the folder it created: no output means no folder either.
+        self._created = not self.out_dir.exists()
         try:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -193,11 +195,16 @@ class OutputSet:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        committed = False
         try:
             if exc_type is None:
                 self._commit()
+                committed = True
         finally:
             self._discard()
+            if not committed and self._created:
+                with contextlib.suppress(OSError):  # not empty (or gone): leave it
+                    self.out_dir.rmdir()
         return False
 
     def write(self, name: str, window, array) -> None:

@@ -189,7 +189,7 @@ def test_exception_on_first_run_leaves_nothing(tmp_path):
     with pytest.raises(RuntimeError):
         with OutputSet(tmp_path / "out", GRID, SPECS, TAGS):
             raise RuntimeError("kernel failed")
-    assert os.listdir(tmp_path / "out") == []
+    assert not (tmp_path / "out").exists()  # the folder it created is gone too
 
 
 def test_missing_windows_are_an_error_and_commit_nothing(tmp_path):
