@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO, REASON_INVALID, REASON_NODATA
 from snowmap.physics.nrmm.model import nrmm_base, nrmm_with_chains
-from snowmap.physics.wheel.rover import rover_point_table, rover_table_work
+from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M, bulk_density_sturm2010
 
 # Output bands of the NRMM kernel: float32 bands, then uint8 bands (see `nrmm_kernel`).
@@ -238,10 +238,18 @@ def rover_kernel(depth_m, density_kg_m3, slope_rad, table, speed, nogo, reason, 
 
     Same nodata conventions as :func:`nrmm_kernel`. Serial but ``nogil``: the rover table
     (a record of arrays) cannot enter a numba ``prange`` loop, so :func:`run_rover_block`
-    runs row bands of the block on threads instead.
+    runs row bands of the block on threads instead. The table is unpacked once, out of the
+    pixel loop, for :func:`~snowmap.physics.wheel.rover.rover_point_tabulated` (what
+    ``rover_point_table`` calls): reading a field of the record costs an atomic
+    reference-count pair per pixel.
     """
     ny, nx = depth_m.shape
     work = rover_table_work(table)
+    slips, status, buried, wheel = table.slip, table.status, table.buried, table.wheel
+    inv_capacity, switch_sinkage = table.inv_capacity, table.switch_sinkage
+    zw_max, rho_min, rho_max, slope_max = (table.zw_max_m, table.density_min_kg_m3,
+                                           table.density_max_kg_m3, table.slope_max_rad)
+    rover, snow = table.rover, table.snow
     for i in range(ny):
         for j in range(nx):
             d = depth_m[i, j]
@@ -251,7 +259,8 @@ def rover_kernel(depth_m, density_kg_m3, slope_rad, table, speed, nogo, reason, 
                 _write_rover_nodata(i, j, REASON_NODATA, speed, nogo, reason, sinkage,
                                     tow_margin, torque, energy, valid_range)
                 continue
-            r = rover_point_table(d, rho, s, table, work)
+            r = rover_point_tabulated(d, rho, s, zw_max, rho_min, rho_max, slope_max, slips, status,
+                                      buried, wheel, inv_capacity, switch_sinkage, rover, snow, work)
             if r.reason == REASON_INVALID:
                 _write_rover_nodata(i, j, REASON_INVALID, speed, nogo, reason, sinkage,
                                     tow_margin, torque, energy, valid_range)

@@ -140,7 +140,10 @@ def slip_sinkage(sinkage_m, slip, coefficient):
     return sinkage_m * (1.0 + coefficient * slip)
 
 
-@njit(cache=True, nogil=True)
+# error_model='numpy': no ZeroDivisionError branch for radius_m = 0 (load_rover requires r > 0).
+# That branch was the one exit that kept numba from pruning the reference counts of the rover
+# table's per-pixel loop (rover._unburied_curve), which calls this on every slip node.
+@njit(cache=True, nogil=True, error_model='numpy')
 def min_grouser_count(slip, grouser_height_m, sinkage_m, radius_m):
     """Minimum number of grousers for which no bare rim meets the snow before a grouser tip.
 

@@ -538,29 +538,35 @@ def _belly_sinkage(sinkage_m, slip, rover):
 
 
 @njit(cache=True, nogil=True)
-def _node_equilibrium(slips, net, z, t, bottomed, need, radius_m):
-    """:func:`equilibrium_slip` on a pull–slip curve known at the slip nodes (NaN: buried),
-    linear in between; and the node where the pull first reaches ``need`` (-1: none)."""
+def _node_equilibrium(slips, node, need, radius_m):
+    """:func:`equilibrium_slip` on the pull–slip curve of rover_point_table's node rows (NaN
+    pull: buried), linear between the slip nodes; and the node where the pull first reaches
+    ``need`` (-1: none). Rows, not row views: a view costs a reference-count pair."""
     top = -math.inf
     top_m = -1
     cross = -1
     for m in range(slips.size):
-        if math.isfinite(net[m]):
-            if net[m] > top:
-                top = net[m]
+        net = node[_ROW_NET, m]
+        if math.isfinite(net):
+            if net > top:
+                top = net
                 top_m = m
-            if cross < 0 and net[m] >= need:
+            if cross < 0 and net >= need:
                 cross = m
-    if cross == 0 or (cross > 0 and not math.isfinite(net[cross - 1])):
-        return Equilibrium(1, slips[cross], z[cross], net[cross], t[cross], top, int(bottomed[cross])), cross
+    if cross == 0 or (cross > 0 and not math.isfinite(node[_ROW_NET, cross - 1])):
+        return Equilibrium(1, slips[cross], node[_ROW_NET_Z, cross], node[_ROW_NET, cross], node[_ROW_NET_T, cross],
+                           top, int(node[_ROW_BOTTOMED, cross])), cross
     if cross > 0:
         a = cross - 1
-        frac = (need - net[a]) / (net[cross] - net[a])
-        return Equilibrium(1, slips[a] + frac * (slips[cross] - slips[a]), z[a] + frac * (z[cross] - z[a]), need,
-                           t[a] + frac * (t[cross] - t[a]), top, int(bottomed[cross])), cross
+        frac = (need - node[_ROW_NET, a]) / (node[_ROW_NET, cross] - node[_ROW_NET, a])
+        return Equilibrium(1, slips[a] + frac * (slips[cross] - slips[a]),
+                           node[_ROW_NET_Z, a] + frac * (node[_ROW_NET_Z, cross] - node[_ROW_NET_Z, a]), need,
+                           node[_ROW_NET_T, a] + frac * (node[_ROW_NET_T, cross] - node[_ROW_NET_T, a]), top,
+                           int(node[_ROW_BOTTOMED, cross])), cross
     if top_m < 0:
         return Equilibrium(-1, math.nan, radius_m, math.nan, math.nan, math.nan, 0), -1
-    return Equilibrium(0, slips[top_m], z[top_m], net[top_m], t[top_m], top, int(bottomed[top_m])), -1
+    return Equilibrium(0, slips[top_m], node[_ROW_NET_Z, top_m], node[_ROW_NET, top_m], node[_ROW_NET_T, top_m], top,
+                       int(node[_ROW_BOTTOMED, top_m])), -1
 
 
 @njit(cache=True, nogil=True)
@@ -634,21 +640,44 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table, work=None):
     Call it from a ``nogil`` njit loop and run blocks on threads: numba's ``prange`` cannot
     pass this NamedTuple (nested records) into its parallel loop body.
     """
-    rover = table.rover
-    snow = table.snow
+    node = rover_table_work(table) if work is None else work
+    return rover_point_tabulated(depth_m, density_kg_m3, slope_rad, table.zw_max_m, table.density_min_kg_m3,
+                                 table.density_max_kg_m3, table.slope_max_rad, table.slip, table.status,
+                                 table.buried, table.wheel, table.inv_capacity, table.switch_sinkage,
+                                 table.rover, table.snow, node)
+
+
+# The table's arrays come one by one, so that a map's kernel unpacks its table once. The
+# loops are in leaf functions that make no array views and call nothing that may raise while
+# an array is live: numba then prunes the atomic reference-count pair that each array
+# argument takes (those pairs, and the views, were ~23 % of a pixel's time).
+@njit(cache=True, nogil=True)
+def rover_point_tabulated(depth_m, density_kg_m3, slope_rad, zw_max_m, density_min_kg_m3,
+                          density_max_kg_m3, slope_max_rad, slips, status, buried, wheel, inv_capacity,
+                          switch_sinkage, rover, snow, node):
+    """:func:`rover_point_table` on the fields of its table, one by one.
+
+    Parameters
+    ----------
+    depth_m, density_kg_m3, slope_rad : float  as for :func:`rover_point`
+    zw_max_m, density_min_kg_m3, density_max_kg_m3, slope_max_rad, slips, status, buried,
+    wheel, inv_capacity, switch_sinkage, rover, snow
+        The fields of the :class:`RoverTable` (``slips`` is its ``slip``).
+    node : array                :func:`rover_table_work` scratch rows
+
+    Returns
+    -------
+    RoverResult
+    """
     if not _valid_inputs(depth_m, density_kg_m3, slope_rad):
         return _invalid()
     density_kg_m3 = _column_density(depth_m, density_kg_m3)
     zw = wong_max_sinkage(depth_m, density_kg_m3, rover.wheel_width_m)
-    # Locals, not table.x in the loops: every access of an array field of the record costs
-    # an atomic reference-count pair.
-    status, wheel, buried, slips = table.status, table.wheel, table.buried, table.slip
-    inv_capacity, switch_sinkage = table.inv_capacity, table.switch_sinkage
-    nd, nr, ns, ni = status.shape
-    u = math.asinh(zw / ZW_SCALE_M) / math.asinh(table.zw_max_m / ZW_SCALE_M) * (nd - 1)
-    inv_min = 1.0 / table.density_min_kg_m3
-    v = (inv_min - 1.0 / density_kg_m3) / (inv_min - 1.0 / table.density_max_kg_m3) * (nr - 1)
-    w = (1.0 - math.cos(slope_rad)) / (1.0 - math.cos(table.slope_max_rad)) * (ns - 1)
+    nd, nr, ns, _ = status.shape
+    u = math.asinh(zw / ZW_SCALE_M) / math.asinh(zw_max_m / ZW_SCALE_M) * (nd - 1)
+    inv_min = 1.0 / density_min_kg_m3
+    v = (inv_min - 1.0 / density_kg_m3) / (inv_min - 1.0 / density_max_kg_m3) * (nr - 1)
+    w = (1.0 - math.cos(slope_rad)) / (1.0 - math.cos(slope_max_rad)) * (ns - 1)
     if not (u <= nd - 1 and 0.0 <= v <= nr - 1 and w <= ns - 1):
         return rover_point(depth_m, density_kg_m3, slope_rad, rover, snow)
     i = min(int(u), nd - 2)
@@ -657,94 +686,180 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table, work=None):
     fu = u - i
     fv = v - j
     fw = w - k
-    # Accumulate the 8 corners node by node (slip is the contiguous axis); buried corners
-    # are left out, their weight and number summed.
-    if work is None:
-        node = np.zeros((_ROWS, ni))
-    else:  # a map's scratch rows, reused from pixel to pixel: the accumulators start at 0
-        node = work
-        node[:_ROW_NET] = 0.0
-    for di in range(2):
-        for dj in range(2):
-            for dk in range(2):
-                wt = (fu if di else 1.0 - fu) * (fv if dj else 1.0 - fv) * (fw if dk else 1.0 - fw)
-                a, b, c = i + di, j + dj, k + dk
-                if not buried[a, b, c]:  # the common case: no status to check
-                    for m in range(ni):
-                        node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
-                        node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
-                        node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
-                        node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
-                    continue
-                for m in range(ni):
-                    st = status[a, b, c, m]
-                    if st == WHEEL_INVALID:
-                        return _invalid()
-                    if st == WHEEL_BURIED:
-                        node[_ROW_BURIED, m] += wt
-                        node[_ROW_N_BURIED, m] += 1.0
-                        continue
-                    node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
-                    node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
-                    node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
-                    node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
+    weights = _corner_weights(fu, fv, fw)
     load = rover.weight_n * math.cos(slope_rad) / rover.wheels
     need = required_pull(slope_rad, rover) / rover.wheels
-    net, z, t, upper = node[_ROW_NET], node[_ROW_NET_Z], node[_ROW_NET_T], node[_ROW_UPPER]
-    best_sure = -math.inf
-    unsure = False
-    for m in range(ni):
-        upper[m] = -math.inf
-        node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
-        n_buried = node[_ROW_N_BURIED, m]
-        if n_buried > 0.0 and (n_buried == 8.0 or _buried_at(depth_m, density_kg_m3, load, slips[m], _bilinear(
-                inv_capacity, i, j, m, fu, fv), rover, snow)):
-            net[m] = t[m] = math.nan
-            z[m] = rover.wheel_radius_m
-            continue
-        known = 1.0 - node[_ROW_BURIED, m]
-        if known <= 0.0:  # unburied, but only corners without weight say so
-            net[m] = t[m] = z[m] = math.nan
-            upper[m] = math.inf
-            unsure = True
-            continue
-        z[m] = node[_ROW_Z, m] / known
-        p = node[_ROW_PULL, m] / known
-        rb = node[_ROW_DOZING, m] / known
-        t[m] = node[_ROW_TORQUE, m] / known
-        net[m] = _net_pull(p, rb, slips[m], z[m], rover)
-        if n_buried > 0.0:
-            # Bulldozing that stays on across the sinkage margin stays in the bound.
-            upper[m] = _net_pull(p, rb, slips[m], z[m] - BURIED_SINKAGE_MARGIN_M, rover) + BURIED_PULL_MARGIN * load
-            unsure = True
-        elif rb > 0.0 and abs(z[m] - switch_sinkage[m]) < SINKAGE_MARGIN_M:
-            upper[m] = p + PULL_MARGIN * load
-            unsure = True
-        elif net[m] > best_sure:
-            best_sure = net[m]
-    bottomed = node[_ROW_BOTTOMED]
-    if not unsure:
-        eq = _node_equilibrium(slips, net, z, t, bottomed, need, rover.wheel_radius_m)[0]
+    if not _some_corner_buried(buried, i, j, k):
+        best_sure, unsure = _unburied_curve(status, wheel, slips, switch_sinkage, i, j, k, weights, load, rover,
+                                            node)
     else:
-        px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-        # A node matters if it could reach the required pull or the largest pull: solve the
-        # unsure nodes from the highest bound down, until the bound falls below both.
-        best = best_sure
-        while True:
-            m = np.argmax(upper)
-            if upper[m] == -math.inf or upper[m] < min(best, need):
-                break
-            _solve_node(px, load, slips, m, rover, node)
-            if net[m] > best:
-                best = net[m]
-        while True:
-            eq, cross = _node_equilibrium(slips, net, z, t, bottomed, need, rover.wheel_radius_m)
-            if not (cross > 0 and upper[cross - 1] > -math.inf):
-                break
-            _solve_node(px, load, slips, cross - 1, rover, node)  # the node below the crossing sets i*
+        if not _accumulate_corners(status, buried, wheel, i, j, k, weights, node):
+            return _invalid()
+        best_sure, unsure = _node_curve(depth_m, density_kg_m3, load, slips, status, inv_capacity, switch_sinkage,
+                                        i, j, k, fu, fv, rover, snow, node)
+    if not unsure:
+        eq = _node_equilibrium(slips, node, need, rover.wheel_radius_m)[0]
+    else:
+        eq = _settle_unsure(depth_m, density_kg_m3, load, need, best_sure, slips, rover, snow, node)
     if _near_threshold(eq, load, need, rover):
         return rover_point(depth_m, density_kg_m3, slope_rad, rover, snow)
     return _outcome(eq, slope_rad, _fit_flags(depth_m, density_kg_m3, rover), rover)
+
+
+@njit(cache=True, nogil=True)
+def _corner_weights(fu, fv, fw):
+    """Trilinear weights of the 8 corners of a cell at fractions fu, fv, fw, corner
+    c = (di, dj, dk) = (c >> 2, (c >> 1) & 1, c & 1)."""
+    return ((1.0 - fu) * (1.0 - fv) * (1.0 - fw), (1.0 - fu) * (1.0 - fv) * fw,
+            (1.0 - fu) * fv * (1.0 - fw), (1.0 - fu) * fv * fw,
+            fu * (1.0 - fv) * (1.0 - fw), fu * (1.0 - fv) * fw,
+            fu * fv * (1.0 - fw), fu * fv * fw)
+
+
+@njit(cache=True, nogil=True)
+def _some_corner_buried(buried, i, j, k):
+    """Whether some corner of cell (i, j, k) is buried (or invalid) at some slip node."""
+    for c in range(8):
+        if buried[i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)]:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _corner_sum(wheel, i, j, k, m, q, weights):
+    """Quantity q of slip node m, trilinear over the 8 corners of cell (i, j, k), summed in
+    corner order from 0 (as :func:`_accumulate_corners` does)."""
+    total = 0.0
+    for c in range(8):
+        total += weights[c] * wheel[i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1), m, q]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _unburied_curve(status, wheel, slips, switch_sinkage, i, j, k, weights, load_n, rover, node):
+    """:func:`_accumulate_corners` then :func:`_node_curve` for a cell with no buried corner,
+    the common case, with the corner sums in registers. Every corner counts, so the known
+    weight is exactly 1 and the division by it is left out (x / 1.0 == x)."""
+    for m in range(slips.size):  # the corner sums first
+        node[_ROW_NET_Z, m] = _corner_sum(wheel, i, j, k, m, 0, weights)
+        node[_ROW_PULL, m] = _corner_sum(wheel, i, j, k, m, 1, weights)
+        node[_ROW_DOZING, m] = _corner_sum(wheel, i, j, k, m, 2, weights)
+        node[_ROW_NET_T, m] = _corner_sum(wheel, i, j, k, m, 3, weights)
+    # Then the net pulls alone, a short loop with nothing carried from node to node, so that
+    # the nodes' Eq. 15 divisions and square roots overlap (they were most of a pixel's time).
+    for m in range(slips.size):
+        node[_ROW_NET, m] = _net_pull(node[_ROW_PULL, m], node[_ROW_DOZING, m], slips[m], node[_ROW_NET_Z, m], rover)
+    best_sure = -math.inf
+    unsure = False
+    for m in range(slips.size):
+        node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
+        node[_ROW_UPPER, m] = -math.inf
+        if node[_ROW_DOZING, m] > 0.0 and abs(node[_ROW_NET_Z, m] - switch_sinkage[m]) < SINKAGE_MARGIN_M:
+            node[_ROW_UPPER, m] = node[_ROW_PULL, m] + PULL_MARGIN * load_n
+            unsure = True
+        elif node[_ROW_NET, m] > best_sure:
+            best_sure = node[_ROW_NET, m]
+    return best_sure, unsure
+
+
+@njit(cache=True, nogil=True)
+def _accumulate_corners(status, buried, wheel, i, j, k, weights, node):
+    """Sum the 8 corners of cell (i, j, k), with :func:`_corner_weights` ``weights``, into the
+    accumulator rows of ``node``, node by node (slip is the contiguous axis); buried corners
+    are left out, their weight and number summed. False if a corner is invalid."""
+    ni = node.shape[1]
+    for row in range(_ROW_NET):  # scratch rows reused from pixel to pixel
+        for m in range(ni):
+            node[row, m] = 0.0
+    for corner in range(8):
+        wt = weights[corner]
+        a, b, c = i + (corner >> 2), j + ((corner >> 1) & 1), k + (corner & 1)
+        if not buried[a, b, c]:  # no status to check
+            for m in range(ni):
+                node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
+                node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
+                node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
+                node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
+            continue
+        for m in range(ni):
+            st = status[a, b, c, m]
+            if st == WHEEL_INVALID:
+                return False
+            if st == WHEEL_BURIED:
+                node[_ROW_BURIED, m] += wt
+                node[_ROW_N_BURIED, m] += 1.0
+                continue
+            node[_ROW_Z, m] += wt * wheel[a, b, c, m, 0]
+            node[_ROW_PULL, m] += wt * wheel[a, b, c, m, 1]
+            node[_ROW_DOZING, m] += wt * wheel[a, b, c, m, 2]
+            node[_ROW_TORQUE, m] += wt * wheel[a, b, c, m, 3]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _node_curve(depth_m, density_kg_m3, load_n, slips, status, inv_capacity, switch_sinkage, i, j, k, fu, fv,
+                rover, snow, node):
+    """Fill the node rows (net pull, z_0, torque, bound, bottomed) of rover_point_table's
+    pull–slip curve from the accumulated corners; return the largest sure net pull and
+    whether some node is unsure (to solve exactly if its bound matters)."""
+    best_sure = -math.inf
+    unsure = False
+    for m in range(slips.size):
+        node[_ROW_UPPER, m] = -math.inf
+        node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
+        n_buried = node[_ROW_N_BURIED, m]
+        if n_buried > 0.0 and (n_buried == 8.0 or _buried_at(depth_m, density_kg_m3, load_n, slips[m], _bilinear(
+                inv_capacity, i, j, m, fu, fv), rover, snow)):
+            node[_ROW_NET, m] = node[_ROW_NET_T, m] = math.nan
+            node[_ROW_NET_Z, m] = rover.wheel_radius_m
+            continue
+        known = 1.0 - node[_ROW_BURIED, m]
+        if known <= 0.0:  # unburied, but only corners without weight say so
+            node[_ROW_NET, m] = node[_ROW_NET_T, m] = node[_ROW_NET_Z, m] = math.nan
+            node[_ROW_UPPER, m] = math.inf
+            unsure = True
+            continue
+        z = node[_ROW_Z, m] / known
+        p = node[_ROW_PULL, m] / known
+        rb = node[_ROW_DOZING, m] / known
+        node[_ROW_NET_Z, m] = z
+        node[_ROW_NET_T, m] = node[_ROW_TORQUE, m] / known
+        net = _net_pull(p, rb, slips[m], z, rover)
+        node[_ROW_NET, m] = net
+        if n_buried > 0.0:
+            # Bulldozing that stays on across the sinkage margin stays in the bound.
+            node[_ROW_UPPER, m] = (_net_pull(p, rb, slips[m], z - BURIED_SINKAGE_MARGIN_M, rover)
+                                   + BURIED_PULL_MARGIN * load_n)
+            unsure = True
+        elif rb > 0.0 and abs(z - switch_sinkage[m]) < SINKAGE_MARGIN_M:
+            node[_ROW_UPPER, m] = p + PULL_MARGIN * load_n
+            unsure = True
+        elif net > best_sure:
+            best_sure = net
+    return best_sure, unsure
+
+
+@njit(cache=True, nogil=True)
+def _settle_unsure(depth_m, density_kg_m3, load_n, need, best_sure, slips, rover, snow, node):
+    """The equilibrium of rover_point_table's curve with its unsure nodes solved exactly where
+    they matter: those that could reach the required pull or the largest pull, from the
+    highest bound down until the bound falls below both, and the node below the crossing."""
+    px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
+    upper = node[_ROW_UPPER]
+    best = best_sure
+    while True:
+        m = np.argmax(upper)
+        if upper[m] == -math.inf or upper[m] < min(best, need):
+            break
+        _solve_node(px, load_n, slips, m, rover, node)
+        if node[_ROW_NET, m] > best:
+            best = node[_ROW_NET, m]
+    while True:
+        eq, cross = _node_equilibrium(slips, node, need, rover.wheel_radius_m)
+        if not (cross > 0 and upper[cross - 1] > -math.inf):
+            break
+        _solve_node(px, load_n, slips, cross - 1, rover, node)  # the node below the crossing sets i*
+    return eq
 
 
 @njit(cache=True, nogil=True)
