@@ -36,13 +36,19 @@ REASON_GO = 0
 REASON_TRACTION = 1      # usable traction does not exceed total resistance
 REASON_BELLY = 2         # sinkage exceeds ground clearance: the chassis rides on snow
 REASON_INVALID = 3       # an input is physically impossible (pixel becomes nodata elsewhere)
+REASON_TORQUE = 4        # rovers: the pull is there, but it needs more torque than the motors give
 REASON_NODATA = 255      # an input is nodata
 REASONS = {
     REASON_GO: "go",
     REASON_TRACTION: "traction",
     REASON_BELLY: "belly",
     REASON_INVALID: "invalid_input",
+    REASON_TORQUE: "torque",
 }
+# The reasons each model gives (the `reason` band's classes and the summary's keys).
+NRMM_REASONS = {code: REASONS[code] for code in (REASON_GO, REASON_TRACTION, REASON_BELLY,
+                                                  REASON_INVALID)}
+ROVER_REASONS = dict(REASONS)
 
 # The `nogo` band.
 NOGO_GO = 0

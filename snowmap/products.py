@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from snowmap.codes import REASON_INVALID, REASON_NODATA, REASONS
+from snowmap.codes import NRMM_REASONS, REASON_GO, REASON_INVALID, REASON_NODATA, REASONS
 from snowmap.kernels import comparison_kernel, summary_kernel
 
 SPEED_BIN_KMH = 0.01
@@ -21,11 +21,12 @@ _NBINS = int(round(SPEED_MAX_KMH / SPEED_BIN_KMH))
 class ScenarioSummary:
     """Accumulates the summary of one chain scenario block by block."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, reasons: dict[int, str] = NRMM_REASONS):
         self.name = name
         self.pixels = {"go": 0, "nogo": 0, "nodata": 0}
         self.area_m2 = {"go": 0.0, "nogo": 0.0, "nodata": 0.0}
-        self.nogo_by_reason_m2 = {REASONS[r]: 0.0 for r in REASONS if r != 0 and r != REASON_INVALID}
+        self.nogo_by_reason_m2 = {name: 0.0 for code, name in reasons.items()
+                                  if code not in (REASON_GO, REASON_INVALID)}
         self.nodata_pixels = {"nodata_input": 0, "invalid_input": 0}
         self.speed_sum = 0.0
         self.speed_hist = np.zeros(_NBINS + 1, np.int64)

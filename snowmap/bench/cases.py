@@ -14,7 +14,7 @@ import rasterio
 from numba import njit
 from rasterio.windows import Window
 
-from snowmap.codes import (MODEL_UPDATED, REASON_GO, REASON_TRACTION, SUBSTRATE_SOIL,
+from snowmap.codes import (MODEL_UPDATED, REASON_GO, REASON_TORQUE, REASON_TRACTION, SUBSTRATE_SOIL,
                            SURFACE_UNDISTURBED)
 from snowmap.kernels import run_rover_block
 from snowmap.bench import scenes
@@ -407,6 +407,7 @@ def rover_map() -> Section:
                      if not math.isnan(s)), default=0.0)
     go = float(np.mean(reason == REASON_GO))
     traction = float(np.mean(reason == REASON_TRACTION))
+    torque = float(np.mean(reason == REASON_TORQUE))
     met = rate >= 1.0 and worst_rel <= 0.005
     verdict = "met" if met else "missed: " + "; ".join(
         ([] if rate >= 1.0 else [f"{rate:.2f} Mpx/s < 1 Mpx/s"])
@@ -414,7 +415,7 @@ def rover_map() -> Section:
     lines = [
         f"Rover {ROVER} in the `{ROVER_SNOW}` snow preset at its equilibrium slip, on the "
         f"{ROVER_SIDE} x {ROVER_SIDE} synthetic scene ({pixels / 1e6:.1f} Mpx, slope as a magnitude; "
-        f"{go:.0%} GO, {traction:.0%} NOGO for traction). The map is `snowmap.kernels.run_rover_block`: "
+        f"{go:.0%} GO, {traction:.0%} NOGO for traction, {torque:.0%} for motor torque). The map is `snowmap.kernels.run_rover_block`: "
         "`rover_point_table` on every pixel, interpolating a `build_rover_table` table (pixels outside "
         "the table take the direct solve), one band of rows per thread.",
         "",

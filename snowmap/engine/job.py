@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from snowmap import kernels
-from snowmap.codes import MODELS, REASONS, SUBSTRATES, SURFACES
+from snowmap.codes import MODELS, NRMM_REASONS, ROVER_REASONS, SUBSTRATES, SURFACES
 from snowmap.io.write import ProductSpec
 from snowmap.physics.snow import snow_class_code
 from snowmap.physics.wheel.rover import build_rover_table
@@ -28,18 +28,19 @@ SCENARIO_LABELS = {"nochains": "without chains", "chains": "with chains"}
 
 NOGO_COLOURS = {0: (26, 152, 80, 255), 1: (215, 25, 28, 255)}
 REASON_COLOURS = {0: (26, 152, 80, 255), 1: (215, 25, 28, 255), 2: (123, 50, 148, 255),
-                  3: (150, 150, 150, 255)}
+                  3: (150, 150, 150, 255), 4: (253, 141, 60, 255)}
 VALID_COLOURS = {0: (240, 240, 240, 255), 1: (253, 174, 97, 255)}
 
 
-def _nrmm_specs(label: str) -> dict[str, ProductSpec]:
+def _nrmm_specs(label: str, reasons=NRMM_REASONS) -> dict[str, ProductSpec]:
     return {
         "speed": ProductSpec("float32", NAN, f"Cross-country speed {label} (0 = NOGO)", "km/h",
                              ramp="speed"),
         "nogo": ProductSpec("uint8", 255, f"GO/NOGO {label}", "-",
                             categories={0: "GO", 1: "NOGO"}, colors=NOGO_COLOURS),
         "reason": ProductSpec("uint8", 255, f"Why GO or NOGO {label}", "-",
-                              categories=dict(REASONS), colors=REASON_COLOURS),
+                              categories=dict(reasons),
+                              colors={code: REASON_COLOURS[code] for code in reasons}),
         "sinkage": ProductSpec("float32", NAN, f"Sinkage (rut depth) {label}", "m"),
         "resistance": ProductSpec("float32", NAN, f"Total motion resistance {label}", "N"),
         "drawbar": ProductSpec("float32", NAN, f"Drawbar coefficient (pull / weight) {label}",
@@ -51,7 +52,7 @@ def _nrmm_specs(label: str) -> dict[str, ProductSpec]:
 
 
 def _rover_specs(label: str) -> dict[str, ProductSpec]:
-    nrmm = _nrmm_specs(label)
+    nrmm = _nrmm_specs(label, ROVER_REASONS)
     return {
         "speed": nrmm["speed"], "nogo": nrmm["nogo"], "reason": nrmm["reason"],
         "sinkage": ProductSpec("float32", NAN, "Wheel sinkage", "m"),
@@ -111,6 +112,11 @@ class Job:
         if self.compares_chains:
             specs["comparison_speed"] = COMPARISON_SPEC
         return specs
+
+    @property
+    def reasons(self) -> dict[int, str]:
+        """The codes and names of the ``reason`` band of this job's model."""
+        return NRMM_REASONS if self.rover_table is None else ROVER_REASONS
 
     @property
     def compares_chains(self) -> bool:

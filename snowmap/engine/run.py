@@ -120,7 +120,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                 "snowmap_version": __version__, "created": created,
                 **{f"input_{role}": Path(p).name for role, p in scene.paths.items()}}
         specs = job.product_specs()
-        summaries = {name: ScenarioSummary(name) for name in job.chain_scenarios}
+        summaries = {name: ScenarioSummary(name, job.reasons) for name in job.chain_scenarios}
         comparison = ChainComparison() if job.compares_chains else None
         preview = Preview(scene.grid, job.chain_scenarios)
         windows = list(scene.windows(scenario.block_size))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from snowmap.codes import REASON_BELLY, REASON_GO, REASON_INVALID, REASON_TRACTION
+from snowmap.codes import REASON_BELLY, REASON_GO, REASON_INVALID, REASON_TORQUE, REASON_TRACTION
 from snowmap.physics.wheel.balance import rigid_wheel
 from snowmap.physics.wheel.rover import (OUT_BOTTOMED, OUT_OF_FIT, build_rover_table, equilibrium_slip,
                                          pixel_snow, required_pull, rover_point, rover_point_table)
@@ -47,7 +47,7 @@ def test_motor_torque_limit_is_nogo():
     # The 5.197 N m of the first test exceeds a 5 N m motor.
     weak = FROSTY._replace(motor_torque_limit_nm=5.0)
     res = rover_point(0.0, 300.0, 0.0, weak, POOR)
-    assert res.reason == REASON_TRACTION and res.tow_margin_n > 0.0
+    assert res.reason == REASON_TORQUE and res.tow_margin_n > 0.0
 
 
 def test_narrow_tyres_sink_to_the_belly_in_deep_soft_snow():
@@ -107,7 +107,7 @@ def test_frostyboy_tows_its_sled_on_well_bonded_snow():
     assert free.reason == REASON_GO and free.torque_nm == pytest.approx(21.15, abs=0.05)
     assert free.energy_wh_per_km == pytest.approx(159.1, abs=0.1)
     doze = rover_point(0.3, 250.0, 0.0, FROSTY, WELL)
-    assert doze.reason == REASON_TRACTION and doze.tow_margin_n > 0.0 and doze.torque_nm > 100.0
+    assert doze.reason == REASON_TORQUE and doze.tow_margin_n > 0.0 and doze.torque_nm > 100.0
 
 
 def test_frostyboy_is_motor_limited_on_a_20_degree_climb():
@@ -117,7 +117,7 @@ def test_frostyboy_is_motor_limited_on_a_20_degree_climb():
     # (margin > 0) but needs 51 N m per wheel: NOGO by torque, not by traction.
     res = rover_point(0.1, 350.0, math.radians(20.0), FROSTY, WELL)
     assert required_pull(math.radians(20.0), FROSTY) == pytest.approx(644.0, abs=0.1)
-    assert res.reason == REASON_TRACTION and res.tow_margin_n > 0.0
+    assert res.reason == REASON_TORQUE and res.tow_margin_n > 0.0
     assert 40.0 < res.torque_nm < 60.0
 
 

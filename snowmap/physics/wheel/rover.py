@@ -24,8 +24,9 @@ Conventions
   wheel sits at the jump, with the torque interpolated linearly across it.
 * NOGO reasons: REASON_BELLY when the wheels are buried at every slip or the sinkage at i*
   (with slip-sinkage if switched on) exceeds the ground clearance; REASON_TRACTION when no
-  slip up to max_slip gives the required pull (tow margin <= 0), or when the torque per
-  wheel at i* exceeds the motor limit (tow margin > 0); REASON_INVALID for impossible inputs.
+  slip up to max_slip gives the required pull (tow margin <= 0); REASON_TORQUE when one does
+  but the torque per wheel at i* exceeds the motor limit (tow margin > 0); REASON_INVALID
+  for impossible inputs.
 * drawbar_pull_n is the largest whole-rover pull over the slip nodes (spacing SLIP_STEP, up
   to max_slip), the reserve tow_margin_n = that - required pull. Sinkage and torque are at i*.
 * Speed is the top speed unless the drive power limits it: v = eta P r (1 - i*) / (N T).
@@ -42,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from snowmap.codes import REASON_BELLY, REASON_GO, REASON_INVALID, REASON_TRACTION
+from snowmap.codes import REASON_BELLY, REASON_GO, REASON_INVALID, REASON_TORQUE, REASON_TRACTION
 from snowmap.physics.snow import snow_column_valid
 from snowmap.physics.wheel.balance import (WHEEL_BOTTOMED, WHEEL_BURIED, WHEEL_INVALID, rigid_wheel,
                                           wheel_forces)
@@ -97,7 +98,7 @@ SNOW_FREE_DENSITY_KG_M3 = 300.0  # see _column_density: the value does not matte
 class RoverResult(NamedTuple):
     """Whole-rover answer on one pixel (NaN where not defined)."""
 
-    reason: int              # snowmap.codes REASON_GO / REASON_TRACTION / REASON_BELLY / REASON_INVALID
+    reason: int              # snowmap.codes REASON_GO / _TRACTION / _TORQUE / _BELLY / _INVALID
     sinkage_m: float         # wheel sinkage at i*; includes slip-sinkage when the rover switches it on
     drawbar_pull_n: float    # whole rover, largest over the slip nodes, before tow and grade
     tow_margin_n: float      # drawbar_pull_n - (sled resistance + W sin(slope)); NOGO if <= 0
@@ -361,8 +362,10 @@ def _outcome(eq, slope_rad, flags, rover):
     torque = eq.torque_nm
     if sinkage > rover.ground_clearance_m:
         reason = REASON_BELLY
-    elif eq.found == 0 or torque > rover.motor_torque_limit_nm:
+    elif eq.found == 0:
         reason = REASON_TRACTION
+    elif torque > rover.motor_torque_limit_nm:
+        reason = REASON_TORQUE
     else:
         reason = REASON_GO
     if reason != REASON_GO:
