@@ -157,7 +157,9 @@ def kernel_throughput() -> Section:
         f"100 Mpx/s on {threads} threads leaves {threads * 1e3 / 100:.0f} ns per pixel and thread. "
         "The three transcendental calls of a pixel (the exp shared by Eqs. 11 and 22, sin and "
         f"cos of the slope) alone take {ns_libm:.1f} ns per pixel in a numba loop (`_libm_calls`: scalar glibc "
-        "libm; the PyPI llvmlite has no SVML, so numba does not vectorise them) and "
+        "libm. The PyPI llvmlite has no SVML, and its pass builder ignores LLVM's "
+        "`-vector-library=LIBMVEC`: on a bare IR loop the vectoriser emits `llvm.exp.v4f64`, which "
+        "code generation splits back into four scalar calls) and "
         f"{ns_libm_np:.1f} ns in NumPy. The rest of the numba pixel is the branches of the model "
         "(surface, snow-free, belly, GO), its divisions and the stores of 15 products, not broken "
         "down here.",
