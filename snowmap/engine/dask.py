@@ -98,6 +98,7 @@ def compute_windows(job: Job, scenario: Scenario, windows):
             window, future = pending.popleft()
             results = future.result()
             future.release()
+            submit_up_to(in_flight)  # before the caller writes: the workers stay busy
             yield window, results
     finally:
         client.cancel([future for _, future in pending])
