@@ -78,9 +78,8 @@ class Scenario:
         if block_size is not None and (problem := block_size_problem(block_size)):
             raise ScenarioError(f"block size {block_size}: {problem}")
         new = replace(self, **{k: v for k, v in kw.items() if v is not None})
-        if new.scheduler is not None and new.engine != "dask":
-            raise ScenarioError(f"scheduler {new.scheduler}: needs engine 'dask' "
-                                f"(--engine dask), the engine is '{new.engine}'")
+        if kw.get("engine") == "blocks" and kw.get("scheduler") is None:
+            new = replace(new, scheduler=None)  # run locally what the file sends to a cluster
         return new
 
 
@@ -135,8 +134,6 @@ def scenario_from_table(table: dict, path: Path) -> Scenario:
     for key, choices in _CHOICES.items():
         if key in table:
             _choice(path, key, table[key], choices)
-    if "scheduler" in table and table.get("engine") != "dask":
-        raise ScenarioError(f"{path}: field 'scheduler' needs engine = \"dask\"")
     if "block_size" in table and (problem := block_size_problem(table["block_size"])):
         raise ScenarioError(f"{path}: field 'block_size' {problem}, got {table['block_size']}")
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import rasterio
@@ -49,7 +51,8 @@ def test_api_maps_a_rover_like_snowmap_run(tmp_path):
 
 def test_api_products_carry_their_nodata_to_a_geotiff(tmp_path):
     paths = make_scene(tmp_path, height=20, width=20)
-    ds = snowmap.api.mobility(open_da(paths["depth"]), "hemtt", density=open_da(paths["density"]))
+    hemtt = Path(__file__).resolve().parents[1] / "configs" / "vehicles" / "hemtt.toml"  # a Path
+    ds = snowmap.api.mobility(open_da(paths["depth"]), hemtt, density=open_da(paths["density"]))
     ds["speed_chains"].rio.to_raster(tmp_path / "speed.tif")
     ds["nogo_chains"].rio.to_raster(tmp_path / "nogo.tif")
     with rasterio.open(tmp_path / "speed.tif") as f:

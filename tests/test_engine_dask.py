@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import threading
 
 import numpy as np
 import pytest
@@ -115,12 +116,24 @@ def test_a_run_waits_for_workers_that_join_after_it_starts(scene, outputs, tmp_p
     distributed = pytest.importorskip("distributed")
     folder, scenario = scene
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
-        cluster.scale(1)
-        run_scenario(scenario.with_overrides(output=tmp_path / "late", engine="dask",
-                                             scheduler=cluster.scheduler_address),
-                     progress=False, echo=quiet)
+        later = threading.Timer(1.0, cluster.scale, args=(1,))  # after the run has asked
+        later.start()
+        try:
+            run_scenario(scenario.with_overrides(output=tmp_path / "late", engine="dask",
+                                                 scheduler=cluster.scheduler_address),
+                         progress=False, echo=quiet)
+        finally:
+            later.join()
     for reference in sorted(outputs["blocks"].glob("*.tif")):
         np.testing.assert_array_equal(pixels(tmp_path / "late" / reference.name), pixels(reference))
+
+
+def test_a_scheduler_needs_the_dask_engine(scene, tmp_path):
+    folder, scenario = scene
+    with pytest.raises(UserError, match="a scheduler \\(tcp://h:8786\\) needs engine 'dask'"):
+        run_scenario(scenario.with_overrides(output=tmp_path / "out", scheduler="tcp://h:8786"),
+                     progress=False, echo=quiet)
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_scheduler_without_workers_is_a_user_error(scene, tmp_path, monkeypatch):

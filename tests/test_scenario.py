@@ -68,14 +68,12 @@ def test_a_bad_block_size_override_is_refused(tmp_path, block_size):
         scenario.with_overrides(block_size=block_size)
 
 
-def test_a_scheduler_needs_the_dask_engine(tmp_path):
-    with pytest.raises(ScenarioError, match="field 'scheduler' needs engine = \"dask\""):
-        load_scenario(write(tmp_path, GOOD.replace('output = "out/t"',
-                                                   'output = "out/t"\nscheduler = "tcp://h:8786"')))
-    scenario = load_scenario(write(tmp_path, GOOD))
-    with pytest.raises(ScenarioError, match="^scheduler tcp://h:8786: needs engine 'dask'"):
-        scenario.with_overrides(scheduler="tcp://h:8786")
-    assert scenario.with_overrides(scheduler="tcp://h:8786", engine="dask").engine == "dask"
+def test_engine_blocks_on_the_command_line_runs_a_cluster_scenario_locally(tmp_path):
+    cluster = load_scenario(write(tmp_path, GOOD.replace(
+        'output = "out/t"', 'output = "out/t"\nengine = "dask"\nscheduler = "tcp://h:8786"')))
+    local = cluster.with_overrides(engine="blocks")
+    assert local.engine == "blocks" and local.scheduler is None
+    assert cluster.with_overrides(block_size=512).scheduler == "tcp://h:8786"
 
 
 def test_missing_scenario_file(tmp_path):

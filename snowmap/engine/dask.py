@@ -76,8 +76,7 @@ def compute_windows(job: Job, scenario: Scenario, windows):
         job_future = client.scatter(job, broadcast=True)
         scenario_future = client.scatter(scenario, broadcast=True)
         queue = iter(windows)
-        in_flight = 0
-        polled = -math.inf
+        polled = -math.inf  # so the first pass counts the workers
 
         def submit_up_to(limit):
             while len(pending) < limit:

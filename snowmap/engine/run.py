@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime
 import logging
 import math
+import os
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -27,7 +28,7 @@ from snowmap.io.read import SceneReader
 from snowmap.io.write import OutputSet
 from snowmap.plots.maps import Preview, plot_fig5
 from snowmap.products import ChainComparison, ScenarioSummary, format_summary, run_summary
-from snowmap.scenario import Scenario
+from snowmap.scenario import Scenario, ScenarioError
 from snowmap.io.slope import pixel_size_m
 from snowmap.rovers import Rover, available_rovers, load_rover
 from snowmap.vehicles import load_vehicle
@@ -45,11 +46,12 @@ def resolve_vehicle(scenario: Scenario):
                             None if scenario.path is None else scenario.path.parent)
 
 
-def load_any_vehicle(name: str, base: Path | None = None):
+def load_any_vehicle(name: str | Path, base: Path | None = None):
     """A vehicle or rover: a shipped name, or a ``.toml`` file (relative to ``base``).
 
     A rover file is told from a vehicle file by its ``wheel_radius_m`` key.
     """
+    name = os.fspath(name)
     if name.endswith(".toml"):
         path = Path(name)
         if base is not None and not path.is_absolute():
@@ -106,6 +108,9 @@ def run_scenario(scenario: Scenario, overwrite: bool = False, progress: bool = T
 
 
 def _run_scenario(scenario, overwrite, progress, echo) -> dict:
+    if scenario.scheduler is not None and scenario.engine != "dask":
+        raise ScenarioError(f"{scenario.path}: a scheduler ({scenario.scheduler}) needs engine "
+                            f"'dask' (--engine dask), the engine is '{scenario.engine}'")
     vehicle = resolve_vehicle(scenario)
     job = Job.from_scenario(scenario, vehicle)
     created = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")

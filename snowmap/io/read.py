@@ -45,10 +45,11 @@ SWE_UNITS = {"mm": 1.0, "kg/m2": 1.0, "m": 1000.0}       # -> [kg/m^2]; 1 mm of 
 
 # Unit plausibility thresholds, chosen by us (not from a paper) so that a real scene in
 # the declared unit cannot trip them while the same scene in the other unit always does.
-# 1 % of a scene deeper than 20 m, beyond any measured snowpack (about 12 m), is a depth in
-# cm or mm. A scene in cm trips it unless 99 % of it is under 20 cm: that one cannot be
-# told from a depth in m by its values (the bundled lidar in cm has a 99th percentile of 372).
-DEPTH_M_P99_MAX = 20.0
+# A tenth of a scene deeper than 20 m, beyond any measured snowpack (about 12 m), is a depth
+# in cm or mm; a few percent of artefacts (trees in lidar snow depth) are not. A scene in cm
+# trips it unless 90 % of it is under 20 cm, which its values cannot tell from metres
+# (the bundled lidar in cm: median 6, 90th percentile 117).
+DEPTH_M_P90_MAX = 20.0
 # A scene in cm whose deepest pixel is under 5 cm (50 mm in mm) is a scene in m: a real
 # map of snow that thin everywhere is not worth mapping, a depth in m always trips it.
 DEPTH_LARGEST_MIN = {"cm": 5.0, "mm": 50.0}
@@ -127,7 +128,7 @@ class SceneReader:
     ========  ==============  ============================================
     input     declared        error when the valid values have
     ========  ==============  ============================================
-    depth     m               99th percentile > 20 (looks like cm or mm)
+    depth     m               90th percentile > 20 (looks like cm or mm)
     depth     cm / mm         maximum < 5 cm / 50 mm (looks like m)
     density   kg/m3           maximum <= 1.0 (looks like g/cm3)
     density   g/cm3           median > 5 (looks like kg/m3)
@@ -359,9 +360,9 @@ def _valid(masked) -> np.ndarray:
 
 
 def _check_depth_unit(inp, unit, values):
-    if unit == "m" and (p99 := np.percentile(values, 99)) > DEPTH_M_P99_MAX:
+    if unit == "m" and (p90 := np.percentile(values, 90)) > DEPTH_M_P90_MAX:
         raise InputError(f"depth raster '{inp.path}': values look like cm or mm, not the declared "
-                         f"m (99th percentile {p99:.4g} > {DEPTH_M_P99_MAX:g}); "
+                         f"m (90th percentile {p90:.4g} > {DEPTH_M_P90_MAX:g}); "
                          f"declare the depth unit cm or mm")
     largest = DEPTH_LARGEST_MIN[unit] if unit in DEPTH_LARGEST_MIN else None
     if largest is not None and values.max() < largest:

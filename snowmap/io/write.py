@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
 import shutil
 import tempfile
 import threading
+import warnings
 import xml.etree.ElementTree as ET
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -36,6 +38,8 @@ import rasterio.shutil
 
 from snowmap.errors import UserError
 from snowmap.io.styles import RAMPS, paletted_qml, pseudocolor_qml, ramp_stops
+
+log = logging.getLogger("snowmap")
 
 TILE = 512  # COG tile size [px]; block windows that are multiples of it write whole tiles
 
@@ -151,8 +155,8 @@ class OutputSet:
         for name in (*self.specs, *self.json_files, *self.extra_files):
             if not name or Path(name).name != name or name.startswith(STAGING_PREFIX):
                 raise ValueError(f"product or file name {name!r} is not a plain file name")
-        # A failed first run removes the folder it created: no output means no folder either.
-        self._created = not self.out_dir.exists()
+        # A failed first run removes the folders it created: no output, no folder either.
+        self._created = [p for p in (self.out_dir, *self.out_dir.parents) if not p.exists()]
         try:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -191,6 +195,7 @@ class OutputSet:
                 self._datasets[name] = self._open_staged(name, spec)
         except BaseException:
             self._discard()
+            self._remove_created_folders()
             raise
         return self
 
@@ -202,10 +207,16 @@ class OutputSet:
                 committed = True
         finally:
             self._discard()
-            if not committed and self._created:
-                with contextlib.suppress(OSError):  # not empty (or gone): leave it
-                    self.out_dir.rmdir()
+            if not committed:
+                self._remove_created_folders()
         return False
+
+    def _remove_created_folders(self) -> None:
+        for folder in self._created:  # the output folder first, then its new parents
+            try:
+                folder.rmdir()
+            except OSError:  # not empty (or gone): leave it and those above it
+                return
 
     def write(self, name: str, window, array) -> None:
         """Write one window of product ``name``; NaN becomes the band's nodata value."""
@@ -297,33 +308,33 @@ class OutputSet:
         for staged, _ in renames:
             if staged is not None:
                 _fsync(staged)
-        if self.overwrite:
-            # Last, after the new set is in place: a product of an earlier run that this one
-            # does not write (another chain choice, another vehicle kind) would pass for it.
-            renames += [(None, stale) for stale in self._stale_files()]
         for staged, final in renames:
             if staged is not None:
                 os.replace(staged, final)
             else:
                 with contextlib.suppress(FileNotFoundError):
                     final.unlink()
+        if self.overwrite:
+            # Last, after the new set is in place: a product of an earlier run that this one
+            # does not write (another chain choice, another vehicle kind) would pass for it.
+            self._delete_stale_products()
         _fsync(self.out_dir)
 
-    def _stale_files(self) -> list[Path]:
-        """Files of earlier sets in the folder that this set does not write: each GeoTIFF
-        tagged ``product`` = its name (as every set writes them), its style and sidecar."""
-        stale = []
+    def _delete_stale_products(self) -> None:
+        """Delete the GeoTIFFs of earlier sets that this set does not write (each tagged
+        ``product`` = its name, as every set writes them), then their style and sidecar.
+        The new set is already committed: a file that cannot be deleted is a warning."""
         for tif in sorted(self.out_dir.glob("*.tif")):
-            if tif.stem in self.specs:
+            if tif.stem in self.specs or not _is_product(tif):
                 continue
             try:
-                with rasterio.open(tif) as ds:
-                    ours = ds.tags().get("product") == tif.stem
-            except rasterio.errors.RasterioError:
-                ours = False  # not a raster of ours: leave it alone
-            if ours:
-                stale += [tif.with_suffix(".qml"), tif.with_name(tif.name + ".aux.xml"), tif]
-        return stale
+                tif.unlink()
+            except OSError as exc:
+                log.warning("%s: an earlier run's product, not deleted (%s)", tif, exc.strerror)
+                continue
+            for sidecar in (tif.with_suffix(".qml"), tif.with_name(tif.name + ".aux.xml")):
+                with contextlib.suppress(OSError):
+                    sidecar.unlink()
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
@@ -362,6 +373,17 @@ class OutputSet:
             if self._staging is not None:
                 shutil.rmtree(self._staging, ignore_errors=True)
                 self._staging = None
+
+
+def _is_product(tif: Path) -> bool:
+    """Whether a GeoTIFF was written by an :class:`OutputSet` (its ``product`` tag is its name)."""
+    try:
+        with warnings.catch_warnings():  # a user's plain TIFF has no georeferencing
+            warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+            with rasterio.open(tif) as ds:
+                return ds.tags().get("product") == tif.stem
+    except rasterio.errors.RasterioError:
+        return False  # not a raster GDAL reads: not ours
 
 
 def write_json_atomic(path, obj) -> None:

@@ -187,9 +187,9 @@ def test_exception_leaves_previous_set_intact(tmp_path):
 
 def test_exception_on_first_run_leaves_nothing(tmp_path):
     with pytest.raises(RuntimeError):
-        with OutputSet(tmp_path / "out", GRID, SPECS, TAGS):
+        with OutputSet(tmp_path / "new" / "runs" / "out", GRID, SPECS, TAGS):
             raise RuntimeError("kernel failed")
-    assert not (tmp_path / "out").exists()  # the folder it created is gone too
+    assert os.listdir(tmp_path) == []  # the folders it created are gone too
 
 
 def test_missing_windows_are_an_error_and_commit_nothing(tmp_path):
@@ -234,6 +234,24 @@ def test_overwrite_deletes_the_products_an_earlier_set_left(tmp_path):
         for w in windows(GRID):
             out.write("speed", w, np.full((w.height, w.width), 3.0))
     assert sorted(os.listdir(tmp_path)) == ["notes.tif", "speed.qml", "speed.tif"]
+
+
+def test_a_stale_product_that_cannot_be_deleted_is_a_warning(tmp_path, monkeypatch, caplog):
+    write_set(tmp_path)
+    real_unlink = Path.unlink
+
+    def unlink(path, *args, **kwargs):
+        if path.name == "nogo.tif":  # e.g. another user's file in a sticky folder
+            raise PermissionError(13, "Permission denied")
+        return real_unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "unlink", unlink)
+    with OutputSet(tmp_path, GRID, {"speed": SPECS["speed"]}, TAGS, overwrite=True) as out:
+        for w in windows(GRID):
+            out.write("speed", w, np.full((w.height, w.width), 3.0))
+    assert "nogo.tif: an earlier run's product, not deleted (Permission denied)" in caplog.text
+    assert {"speed.tif", "nogo.tif", "nogo.qml"} <= set(os.listdir(tmp_path))
+    assert "sinkage.tif" not in os.listdir(tmp_path)
 
 
 def test_json_is_committed_with_the_set(tmp_path):
