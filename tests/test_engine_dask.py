@@ -111,9 +111,10 @@ def test_an_unreachable_scheduler_is_a_user_error(scene, tmp_path, monkeypatch):
                      progress=False, echo=quiet)
 
 
-def test_a_run_waits_for_workers_that_join_after_it_starts(scene, outputs, tmp_path):
+def test_a_run_waits_for_workers_that_join_after_it_starts(scene, outputs, tmp_path, monkeypatch):
     # As with dask-jobqueue's cluster.scale(): the scheduler is up, its workers come later.
     distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(dask_engine, "WORKER_TIMEOUT_S", 60.0)  # a worker that never comes
     folder, scenario = scene
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
         later = threading.Timer(1.0, cluster.scale, args=(1,))  # after the run has asked
