@@ -95,6 +95,8 @@ CASES = [
     ("block size 0", dict(extra=("--block-size", "0")), "block size 0: must be a multiple of 16"),
     ("snow preset for a truck", dict(extra=("--snow", "well-bonded")),
      "field 'snow' applies to rovers only, and hemtt is an NRMM vehicle"),
+    ("chains for a rover", dict(vehicle="frostyboy", extra=("--chains", "with")),
+     "field 'chains' applies to NRMM vehicles only, and frostyboy is a rover"),
 ]
 
 

@@ -69,6 +69,11 @@ COMPARISON_SPEC = ProductSpec("float32", NAN, "Speed gained with chains (chains 
                               "km/h", ramp="diverging")
 
 
+# Scenario fields of the NRMM model alone, with their defaults: a rover run must keep these.
+NRMM_ONLY_DEFAULTS = {"chains": "both", "model": "updated", "surface": "undisturbed",
+                      "substrate": "soil"}
+
+
 @dataclass(frozen=True)
 class Job:
     """The per-block computation of one scenario (see module docstring)."""
@@ -91,6 +96,11 @@ class Job:
         if scenario.snow is not None and not rover:
             raise ScenarioError(f"{scenario.path}: field 'snow' applies to rovers only, and "
                                 f"{vehicle.name} is an NRMM vehicle")
+        if rover:  # the rigid-wheel model has no chains, model generations or surface classes
+            for key, default in NRMM_ONLY_DEFAULTS.items():
+                if getattr(scenario, key) != default:
+                    raise ScenarioError(f"{scenario.path}: field '{key}' applies to NRMM vehicles "
+                                        f"only, and {vehicle.name} is a rover")
         return cls(vehicle=None if rover else vehicle.params, model=MODELS[scenario.model],
                    surface=SURFACES[scenario.surface], substrate=SUBSTRATES[scenario.substrate],
                    # Tire chains do not apply to the rigid-wheel model.

@@ -119,9 +119,10 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
             raise AssertionError("scenario validation guarantees a density source")
         rover = isinstance(vehicle, Rover)
         model = f"rigid-wheel ({scenario.snow_preset} snow)" if rover else scenario.model
+        # The surface classes are NRMM inputs: a rover map does not depend on them.
+        classes = {} if rover else {"surface": scenario.surface, "substrate": scenario.substrate}
         tags = {"vehicle": vehicle.name, "vehicle_file": vehicle.path.name,
-                "scenario": scenario.name, "model": model,
-                "surface": scenario.surface, "substrate": scenario.substrate,
+                "scenario": scenario.name, "model": model, **classes,
                 "snowmap_version": __version__, "created": created,
                 **{f"input_{role}": Path(p).name for role, p in scene.paths.items()}}
         specs = job.product_specs()
@@ -150,7 +151,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
             bar.close()
             meta = {"scenario": scenario.name, "vehicle": vehicle.name,
                     "vehicle_kind": "rover" if rover else vehicle.kind_name, "model": model,
-                    "surface": scenario.surface, "substrate": scenario.substrate,
+                    **classes,
                     "snowmap_version": __version__, "created": created,
                     "grid": {"crs": scene.grid.crs.to_string(), "width": scene.grid.width,
                              "height": scene.grid.height,
