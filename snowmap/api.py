@@ -167,5 +167,6 @@ def mobility(depth: xr.DataArray, vehicle: str | Vehicle | Rover, *,
                        "flag_meanings": " ".join(v.replace(" ", "_")
                                                  for v in spec.categories.values())}
                       if spec.categorical else {})})
-    return xr.Dataset(data_vars, attrs={"vehicle": vehicle.name, "model": model,
-                                        "surface": surface, "substrate": substrate})
+    # As the GeoTIFF tags: the surface classes are NRMM inputs, a rover map has none.
+    classes = {} if isinstance(vehicle, Rover) else {"surface": surface, "substrate": substrate}
+    return xr.Dataset(data_vars, attrs={"vehicle": vehicle.name, "model": model, **classes})

@@ -44,6 +44,7 @@ def test_api_maps_a_rover_like_snowmap_run(tmp_path):
                               density=open_da(paths["density"]), dem=open_da(paths["dem"]))
     names = [p.stem for p in (tmp_path / "out").glob("*.tif")]
     assert sorted(names) == sorted(ds.data_vars) and "tow_margin_nochains" in names
+    assert "surface" not in ds.attrs and "substrate" not in ds.attrs
     for name in names:
         with rasterio.open(tmp_path / "out" / f"{name}.tif") as f:
             assert np.array_equal(f.read(1), ds[name].values, equal_nan=True), name
