@@ -167,6 +167,9 @@ def mobility(depth: xr.DataArray, vehicle: str | Vehicle | Rover, *,
                        "flag_meanings": " ".join(v.replace(" ", "_")
                                                  for v in spec.categories.values())}
                       if spec.categorical else {})})
-    # As the GeoTIFF tags: the surface classes are NRMM inputs, a rover map has none.
-    classes = {} if isinstance(vehicle, Rover) else {"surface": surface, "substrate": substrate}
-    return xr.Dataset(data_vars, attrs={"vehicle": vehicle.name, "model": model, **classes})
+    # As the GeoTIFF tags: the model and surface classes are NRMM inputs, a rover has its own.
+    if isinstance(vehicle, Rover):
+        attrs = {"model": f"rigid-wheel ({scenario.snow_preset} snow)"}
+    else:
+        attrs = {"model": model, "surface": surface, "substrate": substrate}
+    return xr.Dataset(data_vars, attrs={"vehicle": vehicle.name, **attrs})

@@ -45,6 +45,7 @@ def test_api_maps_a_rover_like_snowmap_run(tmp_path):
     names = [p.stem for p in (tmp_path / "out").glob("*.tif")]
     assert sorted(names) == sorted(ds.data_vars) and "tow_margin_nochains" in names
     assert "surface" not in ds.attrs and "substrate" not in ds.attrs
+    assert ds.attrs["model"] == "rigid-wheel (well-bonded snow)"
     for name in names:
         with rasterio.open(tmp_path / "out" / f"{name}.tif") as f:
             assert np.array_equal(f.read(1), ds[name].values, equal_nan=True), name
