@@ -19,12 +19,15 @@ import functools
 import math
 from concurrent.futures import ThreadPoolExecutor
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
 from numba import njit, prange
+from numba.core.compiler_lock import global_compiler_lock
 
-from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO, REASON_INVALID, REASON_NODATA
-from snowmap.physics.nrmm.model import nrmm_base, nrmm_with_chains
+from snowmap.codes import (MODEL_LEGACY, MODEL_UPDATED, NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_GO,
+                           REASON_INVALID, REASON_NODATA)
+from snowmap.physics.nrmm.model import NrmmBase, nrmm_base, nrmm_with_chains
 from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M, bulk_density_sturm2010
 
@@ -45,16 +48,6 @@ def _is_nodata(depth_m, density_kg_m3, slope_rad):
             or (math.isnan(density_kg_m3) and 0.0 < depth_m <= MAX_SNOW_DEPTH_M))
 
 
-@njit(cache=True, nogil=True)
-def _class_at(classes, i, j, default):
-    """Class code of a pixel: the class raster's value, or the scenario default where the
-    raster is absent (an empty array) or holds a negative code."""
-    if classes.size == 0:
-        return default
-    c = classes[i, j]
-    return default if c < 0 else c
-
-
 @njit(cache=True, nogil=True, parallel=True)
 def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
                 default_substrate, chains, model, vehicle, floats, codes):
@@ -62,7 +55,8 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
 
     Per pixel :func:`~snowmap.physics.nrmm.model.nrmm_base` runs once and
     :func:`~snowmap.physics.nrmm.model.nrmm_with_chains` once per scenario, which is
-    ``nrmm_point`` for each, to the last bit.
+    ``nrmm_point`` for each, to the last bit. Call it through :func:`run_nrmm_block`,
+    which compiles it vectorised.
 
     Parameters
     ----------
@@ -83,40 +77,119 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
         Filled in place with :data:`NRMM_CODE_PRODUCTS`: nogo, reason, valid_range.
     """
     ny, nx = depth_m.shape
+    absent = np.full(nx, -1, np.int8)  # the row of an absent class raster
     for i in prange(ny):
-        for j in range(nx):
-            d = depth_m[i, j]
-            rho = density_kg_m3[i, j]
-            s = slope_rad[i, j]
-            if _is_nodata(d, rho, s):
-                for k in range(chains.size):
-                    _write_nodata(floats[k], codes[k], i, j, REASON_NODATA)
-                continue
-            surf = _class_at(surface, i, j, default_surface)
-            base = nrmm_base(d, rho, s, surf, _class_at(substrate, i, j, default_substrate),
-                             model, vehicle)
-            if not base.valid:
-                for k in range(chains.size):
-                    _write_nodata(floats[k], codes[k], i, j, REASON_INVALID)
-                continue
-            for k in range(chains.size):
-                r = nrmm_with_chains(base, surf, chains[k], vehicle)
-                floats[k, 0, i, j] = r.speed_kmh
-                floats[k, 1, i, j] = r.sinkage_m
-                floats[k, 2, i, j] = r.total_resistance_n
-                floats[k, 3, i, j] = r.drawbar_coefficient
-                codes[k, 0, i, j] = NOGO_GO if r.reason == REASON_GO else NOGO_NOGO
-                codes[k, 1, i, j] = r.reason
-                codes[k, 2, i, j] = 1 if r.out_of_range != 0 else 0
+        _nrmm_row(depth_m[i], density_kg_m3[i], slope_rad[i],
+                  surface[i] if surface.size else absent,
+                  substrate[i] if substrate.size else absent,
+                  default_surface, default_substrate, chains, model, vehicle, floats, codes, i)
+
+
+# What the base pass of a row tells its scenario passes about a pixel.
+_PIXEL_OK, _PIXEL_NODATA, _PIXEL_INVALID = 0, 1, 2
+
+
+# error_model='numpy' here and in the passes: a division by zero gives inf or NaN instead
+# of raising, which keeps the loops free of exits, so that LLVM vectorises them.
+@njit(cache=True, nogil=True, error_model='numpy')
+def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+              default_substrate, chains, model, vehicle, floats, codes, i):
+    """Row ``i`` of :func:`nrmm_kernel`: a base pass, then a pass per chain scenario.
+
+    Each pass is a loop of branch-free arithmetic over the row, which LLVM vectorises (see
+    :func:`run_nrmm_block`). Between them the row's NrmmBase is kept field by field, in
+    the rows of two scratch arrays (:func:`_base_fields`).
+    """
+    nx = depth_m.size
+    # uint16: the out_of_range mask has a bit per fitted range, 9 of them.
+    floats_kept, flags_kept = np.empty((8, nx)), np.empty((4, nx), np.uint16)
+    if model == MODEL_UPDATED:
+        _base_pass_updated(depth_m, density_kg_m3, slope_rad, surface, substrate,
+                           default_surface, default_substrate, vehicle, floats_kept, flags_kept)
+    else:
+        _base_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
+                          default_surface, default_substrate, vehicle, floats_kept, flags_kept)
+    for k in range(chains.size):
+        _scenario_pass(chains[k], vehicle, floats_kept, flags_kept, floats, codes, k, i)
 
 
 @njit(cache=True, nogil=True)
-def _write_nodata(floats, codes, i, j, why):
-    for band in range(floats.shape[0]):
-        floats[band, i, j] = np.nan
-    codes[0, i, j] = NOGO_NODATA
-    codes[1, i, j] = why
-    codes[2, i, j] = VALID_NODATA
+def _base_fields(floats_kept, flags_kept):
+    """The NrmmBase fields of a row as 1-D arrays, in NrmmBase's order (without ``valid``),
+    then the pixels' ``_PIXEL_*`` status and surface codes.
+
+    Both passes unpack them before their loop: an array read from a tuple inside the loop
+    would cost reference counting, a call, per pixel.
+    """
+    return (floats_kept[0], floats_kept[1], floats_kept[2], floats_kept[3], floats_kept[4],
+            floats_kept[5], floats_kept[6], floats_kept[7], flags_kept[0], flags_kept[1],
+            flags_kept[2], flags_kept[3])
+
+
+def _base_pass_for(model):
+    """The base pass of a row for one model, compiled with the model as a constant.
+
+    With the model fixed, LLVM drops the other model's code: the legacy model's pow and
+    acos calls would keep the updated model's loop from vectorising.
+    """
+    @njit(cache=True, nogil=True, error_model='numpy')
+    def base_pass(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+                  default_substrate, vehicle, floats_kept, flags_kept):
+        (sinkage, max_sinkage, snow_mr, grade, rolling, normal, peak, high_slip, on_ice,
+         out_of_range, status, surf) = _base_fields(floats_kept, flags_kept)
+        for j in range(depth_m.size):
+            d, rho, s = depth_m[j], density_kg_m3[j], slope_rad[j]
+            surf[j] = default_surface if surface[j] < 0 else surface[j]
+            b = nrmm_base(d, rho, s, surf[j],
+                          default_substrate if substrate[j] < 0 else substrate[j], model,
+                          vehicle)
+            # A nodata pixel is computed too (to an invalid result) and marked: a loop
+            # with no way out of it vectorises.
+            status[j] = (_PIXEL_NODATA if _is_nodata(d, rho, s)
+                         else _PIXEL_OK if b.valid else _PIXEL_INVALID)
+            sinkage[j] = b.sinkage_m
+            max_sinkage[j] = b.max_sinkage_m
+            snow_mr[j] = b.snow_resistance_n
+            grade[j] = b.slope_resistance_n
+            rolling[j] = b.rolling_resistance_n
+            normal[j] = b.normal_load_n
+            peak[j] = b.peak_traction_n
+            high_slip[j] = b.high_slip_traction_n
+            on_ice[j] = b.on_ice
+            out_of_range[j] = b.out_of_range
+    return base_pass
+
+
+_base_pass_updated = _base_pass_for(MODEL_UPDATED)
+_base_pass_legacy = _base_pass_for(MODEL_LEGACY)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _scenario_pass(chains, vehicle, floats_kept, flags_kept, floats, codes, k, i):
+    """Chain scenario ``k`` of row ``i``: nrmm_with_chains per pixel, from the base pass.
+
+    A function of its own, not a loop in :func:`_nrmm_row`: there LLVM vectorised only the
+    first scenario's loop (the second ran ~10x slower, measured).
+    """
+    (sinkage, max_sinkage, snow_mr, grade, rolling, normal, peak, high_slip, on_ice,
+     out_of_range, status, surf) = _base_fields(floats_kept, flags_kept)
+    speed, sinkage_out, resistance, drawbar = (floats[k, 0, i], floats[k, 1, i],
+                                               floats[k, 2, i], floats[k, 3, i])
+    nogo, reason, valid_range = codes[k, 0, i], codes[k, 1, i], codes[k, 2, i]
+    for j in range(status.size):
+        ok = status[j] == _PIXEL_OK
+        base = NrmmBase(ok, sinkage[j], max_sinkage[j], snow_mr[j], grade[j], rolling[j],
+                        normal[j], peak[j], high_slip[j], on_ice[j] != 0,
+                        np.int64(out_of_range[j]))
+        r = nrmm_with_chains(base, np.int64(surf[j]), chains, vehicle)
+        speed[j] = r.speed_kmh if ok else np.nan
+        sinkage_out[j] = r.sinkage_m if ok else np.nan
+        resistance[j] = r.total_resistance_n if ok else np.nan
+        drawbar[j] = r.drawbar_coefficient if ok else np.nan
+        nogo[j] = NOGO_NODATA if not ok else NOGO_GO if r.reason == REASON_GO else NOGO_NOGO
+        reason[j] = (REASON_NODATA if status[j] == _PIXEL_NODATA
+                     else REASON_INVALID if status[j] == _PIXEL_INVALID else r.reason)
+        valid_range[j] = VALID_NODATA if not ok else 1 if r.out_of_range != 0 else 0
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -132,6 +205,31 @@ def sturm_density_kernel(depth_m, day_of_year, snow_class, out):
 NO_CLASSES = np.empty((0, 0), np.int8)
 
 
+# LLVM's cost model declines to vectorise the passes of _nrmm_row, which then run 3.3x
+# slower (measured on the figure 1 scene: 47 against 155 Mpx/s on 2 threads), so the
+# vector width is forced while numba compiles the kernel. Eight float64 lanes: one
+# AVX-512 register, or two AVX2 ones (4 lanes measured 124 Mpx/s).
+VECTOR_WIDTH = 8
+
+
+def _compile_vectorised(dispatcher, args) -> None:
+    """Compile ``dispatcher`` for the types of ``args``, or load it from numba's cache,
+    with LLVM's loop vector width forced to :data:`VECTOR_WIDTH`.
+
+    The LLVM option is process-wide: it is set and reset under numba's compiler lock,
+    which every numba compilation takes, so no other function is compiled with it.
+    """
+    signature = tuple(numba.typeof(a) for a in args)
+    if signature in dispatcher.overloads:
+        return
+    with global_compiler_lock:
+        llvm.set_option("snowmap", f"-force-vector-width={VECTOR_WIDTH}")
+        try:
+            dispatcher.compile(signature)
+        finally:
+            llvm.set_option("snowmap", "-force-vector-width=0")
+
+
 def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
                    default_surface, default_substrate, surface=None, substrate=None):
     """Allocate outputs and run :func:`nrmm_kernel` for the chain flags in ``chains``.
@@ -139,16 +237,20 @@ def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
     Returns one ``{product: block}`` dict per entry of ``chains`` (views of two stacked
     arrays, one per dtype).
     """
+    if model not in (MODEL_UPDATED, MODEL_LEGACY):
+        raise ValueError(f"unknown NRMM model code {model}")
     shape = depth_m.shape
     floats = np.empty((len(chains), len(NRMM_FLOAT_PRODUCTS)) + shape, np.float32)
     codes = np.empty((len(chains), len(NRMM_CODE_PRODUCTS)) + shape, np.uint8)
-    nrmm_kernel(np.ascontiguousarray(depth_m, np.float64),
-                np.ascontiguousarray(density_kg_m3, np.float64),
-                np.ascontiguousarray(slope_rad, np.float64),
-                NO_CLASSES if surface is None else np.ascontiguousarray(surface, np.int8),
-                NO_CLASSES if substrate is None else np.ascontiguousarray(substrate, np.int8),
-                default_surface, default_substrate, np.asarray(chains, np.int64), model,
-                vehicle, floats, codes)
+    args = (np.ascontiguousarray(depth_m, np.float64),
+            np.ascontiguousarray(density_kg_m3, np.float64),
+            np.ascontiguousarray(slope_rad, np.float64),
+            NO_CLASSES if surface is None else np.ascontiguousarray(surface, np.int8),
+            NO_CLASSES if substrate is None else np.ascontiguousarray(substrate, np.int8),
+            default_surface, default_substrate, np.asarray(chains, np.int64), model,
+            vehicle, floats, codes)
+    _compile_vectorised(nrmm_kernel, args)
+    nrmm_kernel(*args)
     return [dict(zip(NRMM_FLOAT_PRODUCTS, f)) | dict(zip(NRMM_CODE_PRODUCTS, c))
             for f, c in zip(floats, codes)]
 

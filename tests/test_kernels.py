@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from numba import njit
 
 from snowmap.codes import (MODEL_LEGACY, MODEL_UPDATED, NOGO_NODATA, REASON_INVALID,
                            REASON_NODATA, SUBSTRATE_SOIL, SURFACE_UNDISTURBED)
+from snowmap import kernels
 from snowmap.kernels import run_nrmm_block
 from snowmap.physics.nrmm.model import inputs_valid, nrmm_point
 from snowmap.vehicles import load_vehicle
@@ -73,3 +77,60 @@ def test_both_chain_scenarios_in_one_pass_equal_one_at_a_time(depth, density, sl
         alone, = run_nrmm_block(depth, density, slope, vehicle, (chains,), model, *args)
         for product, values in alone.items():
             np.testing.assert_array_equal(both[k][product], values, err_msg=product)
+
+
+CODES = np.int8
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, SHAPE, elements=st.floats(0.0, 2.0)),
+       arrays(np.float64, SHAPE, elements=st.floats(50.0, 600.0)),
+       arrays(np.float64, SHAPE, elements=st.floats(-0.8, 0.8)),
+       arrays(CODES, SHAPE, elements=st.integers(-1, 2)),
+       arrays(CODES, SHAPE, elements=st.integers(-1, 3)), vehicles(),
+       st.sampled_from([MODEL_UPDATED, MODEL_LEGACY]))
+def test_every_product_of_every_class_equals_the_point_model(depth, density, slope, surface,
+                                                             substrate, vehicle, model):
+    # The kernel's passes are branch-free rewrites of the point model's control flow: each
+    # surface and substrate code (negative: the scenario default) must give nrmm_point.
+    default_surface, default_substrate = SURFACE_UNDISTURBED, SUBSTRATE_SOIL
+    blocks = run_nrmm_block(depth, density, slope, vehicle, (0, 1), model, default_surface,
+                            default_substrate, surface=surface, substrate=substrate)
+    for (i, j), d in np.ndenumerate(depth):
+        surf = default_surface if surface[i, j] < 0 else int(surface[i, j])
+        sub = default_substrate if substrate[i, j] < 0 else int(substrate[i, j])
+        for chains, out in zip((0, 1), blocks):
+            r = nrmm_point(d, density[i, j], slope[i, j], surf, sub, chains, model, vehicle)
+            got = [out[p][i, j] for p in ("speed", "sinkage", "resistance", "drawbar", "reason")]
+            want = [np.float32(r.speed_kmh), np.float32(r.sinkage_m),
+                    np.float32(r.total_resistance_n), np.float32(r.drawbar_coefficient), r.reason]
+            np.testing.assert_array_equal(got, want, err_msg=f"pixel {i, j}, chains {chains}")
+            assert out["valid_range"][i, j] == (r.out_of_range != 0)
+
+
+def test_an_unknown_model_code_is_refused():
+    with pytest.raises(ValueError, match="unknown NRMM model code 7"):
+        run_nrmm_block(np.zeros(SHAPE), np.zeros(SHAPE), np.zeros(SHAPE),
+                       load_vehicle("hemtt").params, (0,), 7, SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
+
+
+# Packed float64 arithmetic (mulpd, vaddpd, ...) on any vector register; a scalar loop
+# has only the "sd" forms.
+PACKED_DOUBLE = re.compile(r"\bv?(?:mul|add|sub)pd\s+%[xyz]mm")
+
+
+@pytest.mark.parametrize("name", ["_base_pass_updated", "_scenario_pass"])
+def test_the_nrmm_passes_compile_to_vector_code(name):
+    # A fresh copy of the pass, compiled as run_nrmm_block compiles the kernel. A libm call,
+    # or a branch LLVM cannot turn into a select, would leave the loop scalar and 3x slower.
+    fresh = njit(nogil=True, error_model="numpy")(getattr(kernels, name).py_func)
+    n, vehicle = 64, load_vehicle("hemtt").params
+    kept = (np.zeros((8, n)), np.zeros((4, n), np.uint16))
+    if name == "_base_pass_updated":
+        args = (np.ones(n), np.full(n, 200.0), np.zeros(n), np.full(n, -1, CODES),
+                np.full(n, -1, CODES), SURFACE_UNDISTURBED, SUBSTRATE_SOIL, vehicle) + kept
+    else:
+        args = (1, vehicle) + kept + (np.zeros((1, 4, 1, n), np.float32),
+                                      np.zeros((1, 3, 1, n), np.uint8), 0, 0)
+    kernels._compile_vectorised(fresh, args)
+    assert PACKED_DOUBLE.search(fresh.inspect_asm(fresh.signatures[0]))

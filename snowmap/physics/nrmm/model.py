@@ -92,7 +92,7 @@ class NrmmResult(NamedTuple):
     out_of_range: int
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model):
     """Whether the inputs are physically possible and the codes known.
 
@@ -140,7 +140,7 @@ class NrmmBase(NamedTuple):
     out_of_range: int
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, model, vehicle):
     """NRMM snow mobility of one vehicle at one point.
 
@@ -184,7 +184,7 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
 
 # Inlined by numba into its callers: LLVM does not inline a function this large by itself,
 # and the call left it opaque to the kernel's loop (a map pixel ~18 % slower, measured).
-@njit(cache=True, nogil=True, inline='always')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle):
     """Sinkage, snow, grade and rolling resistance and chain-free traction at one point.
 
@@ -228,11 +228,13 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
                                          vehicle.axles, vehicle.ground_clearance_m,
                                          vehicle.kind)
     normal = normal_load(weight, slope_rad)
-    if snow_free:
-        peak, on_ice = bare_ground_traction(substrate, normal)
-    else:
-        peak, on_ice = peak_traction(surface, substrate, density_kg_m3,
-                                     vehicle.contact_area_m2, normal)
+    # Both evaluated, then one chosen: a branch between two (peak, on_ice) pairs would
+    # keep LLVM from vectorising the map kernels' loops.
+    bare_peak, bare_on_ice = bare_ground_traction(substrate, normal)
+    snow_peak, snow_on_ice = peak_traction(surface, substrate, density_kg_m3,
+                                           vehicle.contact_area_m2, normal)
+    peak = bare_peak if snow_free else snow_peak
+    on_ice = bare_on_ice if snow_free else snow_on_ice
     high_slip = peak * high_slip_ratio(vehicle.kind, on_ice)
     grade = grade_resistance(weight, slope_rad)
     rolling = coefficient_resistance(rolling_resistance_coefficient(vehicle.kind, substrate),
@@ -241,7 +243,7 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
                     high_slip, on_ice, out_of_range)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def nrmm_with_chains(base, surface, chains, vehicle):
     """Finish :func:`nrmm_base` for one chain scenario: traction aid, verdict and speed.
 
@@ -291,10 +293,10 @@ def nrmm_with_chains(base, surface, chains, vehicle):
                                     vehicle.max_speed_ms) * MS_TO_KMH
     return NrmmResult(reason, base.sinkage_m, base.max_sinkage_m, base.snow_resistance_n,
                       chain_mr, grade, rolling, total, peak, high_slip, usable, drawbar,
-                      drawbar / weight, speed, base.out_of_range)
+                      drawbar * (1.0 / weight), speed, base.out_of_range)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def contact_length(vehicle, sinkage_m):
     """Ground contact length of a vehicle at a sinkage: tire (Eq. 14) or leading track (Eq. 15).
 

@@ -19,6 +19,7 @@ from numba import njit
 
 from snowmap.codes import (KIND_TRACKED, SUBSTRATE_FROZEN_GROUND, SUBSTRATE_ICE,
                            SUBSTRATE_ROAD, SUBSTRATE_SOIL)
+from snowmap.physics import elementary
 
 TRACK_ENTRY_ANGLE_RAD = math.radians(26.0)  # theta of Eq. 15, "assumed 26 deg" in [1]
 COMPACTION_DRAG_RATIO = 1.633               # D_r of Eq. 24-25, regression in Sec. 3.2 of [1]
@@ -56,7 +57,7 @@ _WHEELED_FROZEN = WHEELED_ROLLING[SUBSTRATE_FROZEN_GROUND]
 _WHEELED_SOIL = WHEELED_ROLLING[SUBSTRATE_SOIL]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def contact_length_tire(radius_m, sinkage_m):
     """Length of tire in contact with the snow.
 
@@ -80,7 +81,7 @@ def contact_length_tire(radius_m, sinkage_m):
     return radius_m * math.acos(max(-1.0, min(1.0, (radius_m - sinkage_m) / radius_m)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def contact_length_track(sinkage_m):
     """Length of the leading track run in contact with the snow.
 
@@ -102,7 +103,7 @@ def contact_length_track(sinkage_m):
     return sinkage_m / math.sin(TRACK_ENTRY_ANGLE_RAD)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_first_wheel_legacy(density_kg_m3, width_m, contact_length_m):
     """Legacy NRMM snow motion resistance of the first (leading) wheel.
 
@@ -128,7 +129,7 @@ def motion_resistance_first_wheel_legacy(density_kg_m3, width_m, contact_length_
     return 13.6041 * (density_kg_m3 * width_m * contact_length_m) ** 1.26
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_first_track_legacy(density_kg_m3, width_m, contact_length_m):
     """Legacy NRMM snow motion resistance of the first track.
 
@@ -154,7 +155,7 @@ def motion_resistance_first_track_legacy(density_kg_m3, width_m, contact_length_
     return 157.54 * (density_kg_m3 * width_m * contact_length_m) ** 0.833
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def depth_ratio_legacy(depth_m):
     """Depth factor h_r of the legacy trailing-axle terms.
 
@@ -173,7 +174,7 @@ def depth_ratio_legacy(depth_m):
     return 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_wheeled_legacy(depth_m, density_kg_m3, width_m, radius_m, sinkage_m,
                                      axle2_wheel_load_n, axle3plus_wheel_load_n):
     """Legacy NRMM snow motion resistance of a whole wheeled vehicle.
@@ -219,7 +220,7 @@ def motion_resistance_wheeled_legacy(depth_m, density_kg_m3, width_m, radius_m, 
                   + LEGACY_AXLE3_COEFFICIENT * h_r * axle3plus_wheel_load_n)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_tracked_legacy(density_kg_m3, width_m, sinkage_m):
     """Legacy NRMM snow motion resistance of a whole tracked vehicle.
 
@@ -248,7 +249,7 @@ def motion_resistance_tracked_legacy(density_kg_m3, width_m, sinkage_m):
         density_kg_m3, width_m, contact_length_track(sinkage_m))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def compaction_work_fraction(sinkage_m, max_sinkage_m):
     """The bracket of Eq. 22: compaction work relative to its asymptote.
 
@@ -275,7 +276,9 @@ def compaction_work_fraction(sinkage_m, max_sinkage_m):
     return u * math.log(u) - u + 1.0
 
 
-@njit(cache=True, nogil=True)
+# Inlined by numba: with the exp polynomial it is too large for LLVM to inline, and a
+# call keeps the map kernel's loop from vectorising.
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def compaction_work_fraction_wong(pressure_kpa, strength_kpa):
     """The bracket of Eq. 22 at the sinkage of the Wong law (Eq. 11), without a logarithm.
 
@@ -304,10 +307,10 @@ def compaction_work_fraction_wong(pressure_kpa, strength_kpa):
     # precision, and inf * 0 (a strength that underflows) is not NaN.
     if strength_kpa <= 0.0 or pressure_kpa / strength_kpa > 700.0:
         return 1.0
-    return 1.0 - (1.0 + pressure_kpa / strength_kpa) * math.exp(-pressure_kpa / strength_kpa)
+    return 1.0 - (1.0 + pressure_kpa / strength_kpa) * elementary.exp(-pressure_kpa / strength_kpa)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_compaction(width_m, max_sinkage_m, strength_kpa, work_fraction):
     """Snow compaction motion resistance of two ruts (ideal compaction work).
 
@@ -340,7 +343,7 @@ def motion_resistance_compaction(width_m, max_sinkage_m, strength_kpa, work_frac
     return 2.0 * width_m * max_sinkage_m * strength_kpa * work_fraction * 1000.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def motion_resistance_updated(width_m, max_sinkage_m, strength_kpa, work_fraction, axles):
     """Updated NRMM snow motion resistance of a whole vehicle.
 
@@ -373,7 +376,7 @@ def motion_resistance_updated(width_m, max_sinkage_m, strength_kpa, work_fractio
             * axles * COMPACTION_DRAG_RATIO)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def rolling_resistance_coefficient(kind, substrate):
     """Hard-surface rolling resistance coefficient of the ground under the snow.
 
@@ -396,24 +399,18 @@ def rolling_resistance_coefficient(kind, substrate):
     Wheeled: road and ice 0.012, soil 0.06 (truck tires on concrete and medium-hard
     soil [4]); frozen ground 0.03 assumed, between the two.
     """
-    if kind == KIND_TRACKED:
-        if substrate == SUBSTRATE_ROAD or substrate == SUBSTRATE_ICE:
-            return _TRACKED_ROAD
-        if substrate == SUBSTRATE_FROZEN_GROUND or substrate == SUBSTRATE_SOIL:
-            return _TRACKED_OFFROAD
-        return math.nan
-    if substrate == SUBSTRATE_ROAD:
-        return _WHEELED_ROAD
-    if substrate == SUBSTRATE_ICE:
-        return _WHEELED_ICE
-    if substrate == SUBSTRATE_FROZEN_GROUND:
-        return _WHEELED_FROZEN
-    if substrate == SUBSTRATE_SOIL:
-        return _WHEELED_SOIL
-    return math.nan
+    # A sum of products with 0/1 flags, not branches: LLVM would turn branches on the code
+    # into a table lookup, which keeps the map kernels' loops from vectorising.
+    road, ice = substrate == SUBSTRATE_ROAD, substrate == SUBSTRATE_ICE
+    frozen, soil = substrate == SUBSTRATE_FROZEN_GROUND, substrate == SUBSTRATE_SOIL
+    tracked = (road | ice) * _TRACKED_ROAD + (frozen | soil) * _TRACKED_OFFROAD
+    wheeled = (road * _WHEELED_ROAD + ice * _WHEELED_ICE + frozen * _WHEELED_FROZEN
+               + soil * _WHEELED_SOIL)
+    coefficient = tracked if kind == KIND_TRACKED else wheeled
+    return coefficient if road | ice | frozen | soil else math.nan
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def normal_load(weight_n, slope_rad):
     """Weight component normal to the slope, the load the ground carries.
 
@@ -430,10 +427,10 @@ def normal_load(weight_n, slope_rad):
         N = W cos(slope) [N]. The rolling and chain resistances and the traction
         are proportional to it.
     """
-    return weight_n * math.cos(slope_rad)
+    return weight_n * elementary.cos(slope_rad)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def coefficient_resistance(coefficient, normal_load_n):
     """Resistance proportional to the normal load, f N = f W cos(slope).
 
@@ -452,7 +449,7 @@ def coefficient_resistance(coefficient, normal_load_n):
     return coefficient * normal_load_n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def grade_resistance(weight_n, slope_rad):
     """Weight component along the slope.
 
@@ -469,4 +466,4 @@ def grade_resistance(weight_n, slope_rad):
         W sin(slope) [N]; negative downhill (gravity assists). CRM-1 [3] adds exactly
         W sin(30 deg) to the level-ground resistance (note 5).
     """
-    return weight_n * math.sin(slope_rad)
+    return weight_n * elementary.sin(slope_rad)

@@ -14,6 +14,7 @@ import math
 from numba import njit
 
 from snowmap.codes import KIND_WHEELED
+from snowmap.physics import elementary
 
 # Updated model regression constants, Sec. 3.1 of [1] (note 1).
 SIZE_CONSTANT_M = 0.614817             # b_s of Eq. 9 [m]
@@ -30,7 +31,7 @@ BODIN_KZ2_M2 = 0.011       # k_z2 [m^2]
 ICE_DENSITY_KG_M3 = 917.0  # upper bound of Eq. 3 (0.917 g/cm^3)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def final_density_legacy_wheeled(pressure_kpa):
     """Final (compacted) snow density under a wheel, legacy NRMM.
 
@@ -52,7 +53,7 @@ def final_density_legacy_wheeled(pressure_kpa):
     return min(0.917, 0.519 + 0.0023 * pressure_kpa) * 1000.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def final_density_legacy_tracked(pressure_kpa):
     """Final (compacted) snow density under a track, legacy NRMM.
 
@@ -81,7 +82,7 @@ def final_density_legacy_tracked(pressure_kpa):
     return 500.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def sinkage_mass_conservation(depth_m, density_kg_m3, final_density_kg_m3):
     """Sinkage from conservation of snow mass under the contact area.
 
@@ -109,7 +110,7 @@ def sinkage_mass_conservation(depth_m, density_kg_m3, final_density_kg_m3):
     return depth_m * (1.0 - density_kg_m3 / final_density_kg_m3)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def sinkage_legacy(depth_m, density_kg_m3, pressure_kpa, kind):
     """Legacy NRMM sinkage of a wheeled or tracked vehicle.
 
@@ -141,7 +142,7 @@ def sinkage_legacy(depth_m, density_kg_m3, pressure_kpa, kind):
     return sinkage_mass_conservation(depth_m, density_kg_m3, final)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def pressure_wong(sinkage_m, strength_kpa, max_sinkage_m):
     """Normal pressure at a given sinkage, Wong, Graber and Preston-Thomas.
 
@@ -169,7 +170,9 @@ def pressure_wong(sinkage_m, strength_kpa, max_sinkage_m):
     return strength_kpa * -math.log(1.0 - sinkage_m / max_sinkage_m)
 
 
-@njit(cache=True, nogil=True)
+# Inlined by numba: with the exp polynomial it is too large for LLVM to inline, and a
+# call keeps the map kernel's loop from vectorising.
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def sinkage_wong(pressure_kpa, strength_kpa, max_sinkage_m):
     """Sinkage under a normal pressure, Eq. 4 solved for z.
 
@@ -194,10 +197,10 @@ def sinkage_wong(pressure_kpa, strength_kpa, max_sinkage_m):
     """
     if strength_kpa <= 0.0:
         return max_sinkage_m
-    return max_sinkage_m * (1.0 - math.exp(-pressure_kpa / strength_kpa))
+    return max_sinkage_m * (1.0 - elementary.exp(-pressure_kpa / strength_kpa))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def contact_radius(contact_area_m2):
     """Radius of the circle with the area of one tire's contact patch.
 
@@ -214,7 +217,7 @@ def contact_radius(contact_area_m2):
     return math.sqrt(contact_area_m2 / math.pi)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def strength_bodin(width_m):
     """Size-dependent snow strength parameter of Bodin (2000).
 
@@ -237,7 +240,7 @@ def strength_bodin(width_m):
     return BODIN_KP1_KPA + width_m * BODIN_KP2_KPA_M
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def max_sinkage_bodin(plate_size_m):
     """Size-dependent maximum asymptotic sinkage of Bodin (2000).
 
@@ -260,7 +263,7 @@ def max_sinkage_bodin(plate_size_m):
     return BODIN_KZ1_M + BODIN_KZ2_M2 / plate_size_m
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def max_sinkage_updated(depth_m, density_kg_m3, width_m):
     """Maximum asymptotic sinkage z_w of the updated NRMM snow model.
 
@@ -290,7 +293,7 @@ def max_sinkage_updated(depth_m, density_kg_m3, width_m):
     return max(z_w, 0.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def strength_updated(density_kg_m3):
     """Snow strength parameter P_w of the updated NRMM snow model.
 
@@ -312,7 +315,7 @@ def strength_updated(density_kg_m3):
     return STRENGTH_PER_DENSITY_KPA * density_kg_m3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def sinkage_updated(depth_m, density_kg_m3, width_m, pressure_kpa):
     """Sinkage of the updated NRMM snow model.
 

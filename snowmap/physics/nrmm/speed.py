@@ -11,7 +11,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def speed_power_limited(power_w, efficiency, resistance_n, max_speed_ms):
     """Steady speed limited by engine power and by the vehicle's top speed.
 

@@ -76,7 +76,7 @@ HIGH_SLIP_WHEELED_ICE = 0.6       # assumed
 HIGH_SLIP_TRACKED = 1.0           # tracks keep shearing fresh snow at high slip
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def cohesion_undisturbed(density_kg_m3):
     """Apparent cohesion of undisturbed snow used by the traction model.
 
@@ -95,7 +95,7 @@ def cohesion_undisturbed(density_kg_m3):
     return COHESION_REF_KPA * ratio ** COHESION_DENSITY_EXPONENT
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def traction_mohr_coulomb(area_m2, cohesion_kpa, normal_load_n, tan_phi):
     """Mohr-Coulomb shear force of a contact patch.
 
@@ -118,7 +118,7 @@ def traction_mohr_coulomb(area_m2, cohesion_kpa, normal_load_n, tan_phi):
     return area_m2 * cohesion_kpa * 1000.0 + normal_load_n * tan_phi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def interface_friction(substrate):
     """Friction coefficient between the snow layer and its substrate.
 
@@ -137,7 +137,7 @@ def interface_friction(substrate):
     return MU_INTERFACE_BONDED
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def peak_traction(surface, substrate, density_kg_m3, area_m2, normal_load_n):
     """Peak gross traction of a vehicle on a snow or ice surface.
 
@@ -168,22 +168,23 @@ def peak_traction(surface, substrate, density_kg_m3, area_m2, normal_load_n):
     min(A c_p + N tan(phi_p), mu_int N); bare ice: mu_ice N.
     See the module docstring for every constant and its source or calibration.
     """
-    if surface == SURFACE_ICE:
-        return MU_BARE_ICE * normal_load_n, True
-    if surface == SURFACE_UNDISTURBED:
-        snow = traction_mohr_coulomb(area_m2, cohesion_undisturbed(density_kg_m3), normal_load_n,
-                                     TAN_PHI_UNDISTURBED)
-    elif surface == SURFACE_DISTURBED:
-        snow = traction_mohr_coulomb(area_m2, COHESION_PACKED_KPA, normal_load_n, TAN_PHI_PACKED)
-    else:
-        return math.nan, False
+    # One return of the pair: LLVM cannot vectorise a loop that merges several.
+    undisturbed = surface == SURFACE_UNDISTURBED
+    snow = traction_mohr_coulomb(
+        area_m2, cohesion_undisturbed(density_kg_m3) if undisturbed else COHESION_PACKED_KPA,
+        normal_load_n, TAN_PHI_UNDISTURBED if undisturbed else TAN_PHI_PACKED)
     interface = interface_friction(substrate) * normal_load_n
+    peak, on_ice = snow, False
     if interface < snow:
-        return interface, substrate == SUBSTRATE_ICE
-    return snow, False
+        peak, on_ice = interface, substrate == SUBSTRATE_ICE
+    if surface == SURFACE_ICE:
+        peak, on_ice = MU_BARE_ICE * normal_load_n, True
+    elif not (undisturbed or surface == SURFACE_DISTURBED):
+        peak, on_ice = math.nan, False
+    return peak, on_ice
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def bare_ground_traction(substrate, normal_load_n):
     """Peak gross traction on snow-free ground.
 
@@ -202,12 +203,11 @@ def bare_ground_traction(substrate, normal_load_n):
     on_ice : bool
         True on an ice substrate (selects the ice high-slip and chain factors).
     """
-    if substrate == SUBSTRATE_ICE:
-        return MU_BARE_ICE * normal_load_n, True
-    return MU_INTERFACE_BONDED * normal_load_n, False
+    on_ice = substrate == SUBSTRATE_ICE
+    return (MU_BARE_ICE if on_ice else MU_INTERFACE_BONDED) * normal_load_n, on_ice
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def high_slip_ratio(kind, on_ice):
     """Ratio of high-slip to peak traction, r_hs.
 
@@ -231,7 +231,7 @@ def high_slip_ratio(kind, on_ice):
     return HIGH_SLIP_WHEELED_SNOW
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def chain_factors(on_ice, peak_snow, high_slip_snow, peak_ice, high_slip_ice):
     """Chain multipliers on peak and high-slip traction for the governing surface.
 
@@ -249,6 +249,4 @@ def chain_factors(on_ice, peak_snow, high_slip_snow, peak_ice, high_slip_ice):
     high_slip : float
         Multiplier on high-slip traction [-].
     """
-    if on_ice:
-        return peak_ice, high_slip_ice
-    return peak_snow, high_slip_snow
+    return (peak_ice if on_ice else peak_snow), (high_slip_ice if on_ice else high_slip_snow)

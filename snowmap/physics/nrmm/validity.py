@@ -59,14 +59,14 @@ _SINKAGE_DEPTH, _SINKAGE_DENSITY, _SINKAGE_WIDTH, _SINKAGE_PRESSURE = 0, 1, 2, 3
 _MR_DEPTH, _MR_DENSITY, _MR_WIDTH, _MR_AXLES, _MR_CLEARANCE = 4, 5, 6, 7, 8
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _flag(value, index):
     if value < _LOW[index] or value > _HIGH[index]:
         return 1 << index
     return 0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def out_of_range_mask(depth_m, density_kg_m3, width_m, pressure_kpa, axles,
                       ground_clearance_m, kind):
     """Bitmask of the inputs outside the fitted ranges of the sinkage and MR models.
