@@ -32,7 +32,7 @@ from snowmap.io.read import CLASS_ABSENT, DENSITY_UNITS, DEPTH_UNITS, SWE_UNITS
 from snowmap.io.slope import pixel_size_m, slope_horn
 from snowmap.rovers import Rover
 from snowmap.scenario import scenario_from_table
-from snowmap.vehicles import Vehicle
+from snowmap.vehicles import Vehicle, VehicleError, params_problem
 
 
 def _plain(da: xr.DataArray, name: str, like: xr.DataArray | None):
@@ -128,6 +128,8 @@ def mobility(depth: xr.DataArray, vehicle: str | Vehicle | Rover, *,
     """
     if not isinstance(vehicle, (Vehicle, Rover)):
         vehicle = load_any_vehicle(vehicle)
+    elif isinstance(vehicle, Vehicle) and (problem := params_problem(vehicle.params)):
+        raise VehicleError(f"vehicle {vehicle.name!r}: {problem}")
     # Validate the options exactly as a scenario file would be.
     inputs = {"depth": "in-memory", "depth_unit": depth_unit, "density_unit": density_unit,
               "swe_unit": swe_unit}

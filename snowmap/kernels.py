@@ -48,15 +48,15 @@ def _is_nodata(depth_m, density_kg_m3, slope_rad):
             or (math.isnan(density_kg_m3) and 0.0 < depth_m <= MAX_SNOW_DEPTH_M))
 
 
-@njit(cache=True, nogil=True, parallel=True)
 def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
                 default_substrate, chains, model, vehicle, floats, codes):
     """Run :func:`~snowmap.physics.nrmm.model.nrmm_point` over a block, for each chain scenario.
 
     Per pixel :func:`~snowmap.physics.nrmm.model.nrmm_base` runs once and
     :func:`~snowmap.physics.nrmm.model.nrmm_with_chains` once per scenario, which is
-    ``nrmm_point`` for each, to the last bit. Call it through :func:`run_nrmm_block`,
-    which compiles it vectorised.
+    ``nrmm_point`` for each, to the last bit (an unknown model code makes every pixel that
+    is not nodata invalid input, as ``nrmm_point`` does). The numba kernel behind it is
+    compiled vectorised (:func:`_compile_vectorised`).
 
     Parameters
     ----------
@@ -76,6 +76,16 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     codes : uint8 array (scenario, 3, row, column)
         Filled in place with :data:`NRMM_CODE_PRODUCTS`: nogo, reason, valid_range.
     """
+    args = (depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+            default_substrate, chains, model, vehicle, floats, codes)
+    _compile_vectorised(_nrmm_kernel, args)
+    _nrmm_kernel(*args)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+                 default_substrate, chains, model, vehicle, floats, codes):
+    """The numba kernel of :func:`nrmm_kernel`, a row per thread at a time."""
     ny, nx = depth_m.shape
     absent = np.full(nx, -1, np.int8)  # the row of an absent class raster
     for i in prange(ny):
@@ -85,8 +95,10 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
                   default_surface, default_substrate, chains, model, vehicle, floats, codes, i)
 
 
-# What the base pass of a row tells its scenario passes about a pixel.
+# What the base pass of a row tells its scenario passes about a pixel, and its row in the
+# pass's integer scratch array (see _base_fields).
 _PIXEL_OK, _PIXEL_NODATA, _PIXEL_INVALID = 0, 1, 2
+_STATUS_ROW = 2
 
 
 # error_model='numpy' here and in the passes: a division by zero gives inf or NaN instead
@@ -106,9 +118,11 @@ def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     if model == MODEL_UPDATED:
         _base_pass_updated(depth_m, density_kg_m3, slope_rad, surface, substrate,
                            default_surface, default_substrate, vehicle, floats_kept, flags_kept)
-    else:
+    elif model == MODEL_LEGACY:
         _base_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
                           default_surface, default_substrate, vehicle, floats_kept, flags_kept)
+    else:
+        _unknown_model_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
     for k in range(chains.size):
         _scenario_pass(chains[k], vehicle, floats_kept, flags_kept, floats, codes, k, i)
 
@@ -123,7 +137,7 @@ def _base_fields(floats_kept, flags_kept):
     """
     return (floats_kept[0], floats_kept[1], floats_kept[2], floats_kept[3], floats_kept[4],
             floats_kept[5], floats_kept[6], floats_kept[7], flags_kept[0], flags_kept[1],
-            flags_kept[2], flags_kept[3])
+            flags_kept[_STATUS_ROW], flags_kept[3])
 
 
 def _base_pass_for(model):
@@ -162,6 +176,16 @@ def _base_pass_for(model):
 
 _base_pass_updated = _base_pass_for(MODEL_UPDATED)
 _base_pass_legacy = _base_pass_for(MODEL_LEGACY)
+
+
+@njit(cache=True, nogil=True)
+def _unknown_model_pass(depth_m, density_kg_m3, slope_rad, flags_kept):
+    """The base pass for an unknown model code: nodata stays nodata, the rest is invalid
+    input (the scenario pass then writes no other field)."""
+    status = flags_kept[_STATUS_ROW]
+    for j in range(depth_m.size):
+        status[j] = (_PIXEL_NODATA if _is_nodata(depth_m[j], density_kg_m3[j], slope_rad[j])
+                     else _PIXEL_INVALID)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -217,8 +241,11 @@ def _compile_vectorised(dispatcher, args) -> None:
     with LLVM's loop vector width forced to :data:`VECTOR_WIDTH`.
 
     The LLVM option is process-wide: it is set and reset under numba's compiler lock,
-    which every numba compilation takes, so no other function is compiled with it.
+    which every numba compilation takes, so only this compilation (the kernel and the
+    physics it calls, compiled for the first time) sees it.
     """
+    if not hasattr(dispatcher, "overloads"):  # NUMBA_DISABLE_JIT: a plain Python function
+        return
     signature = tuple(numba.typeof(a) for a in args)
     if signature in dispatcher.overloads:
         return
@@ -237,20 +264,16 @@ def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
     Returns one ``{product: block}`` dict per entry of ``chains`` (views of two stacked
     arrays, one per dtype).
     """
-    if model not in (MODEL_UPDATED, MODEL_LEGACY):
-        raise ValueError(f"unknown NRMM model code {model}")
     shape = depth_m.shape
     floats = np.empty((len(chains), len(NRMM_FLOAT_PRODUCTS)) + shape, np.float32)
     codes = np.empty((len(chains), len(NRMM_CODE_PRODUCTS)) + shape, np.uint8)
-    args = (np.ascontiguousarray(depth_m, np.float64),
-            np.ascontiguousarray(density_kg_m3, np.float64),
-            np.ascontiguousarray(slope_rad, np.float64),
-            NO_CLASSES if surface is None else np.ascontiguousarray(surface, np.int8),
-            NO_CLASSES if substrate is None else np.ascontiguousarray(substrate, np.int8),
-            default_surface, default_substrate, np.asarray(chains, np.int64), model,
-            vehicle, floats, codes)
-    _compile_vectorised(nrmm_kernel, args)
-    nrmm_kernel(*args)
+    nrmm_kernel(np.ascontiguousarray(depth_m, np.float64),
+                np.ascontiguousarray(density_kg_m3, np.float64),
+                np.ascontiguousarray(slope_rad, np.float64),
+                NO_CLASSES if surface is None else np.ascontiguousarray(surface, np.int8),
+                NO_CLASSES if substrate is None else np.ascontiguousarray(substrate, np.int8),
+                default_surface, default_substrate, np.asarray(chains, np.int64), model,
+                vehicle, floats, codes)
     return [dict(zip(NRMM_FLOAT_PRODUCTS, f)) | dict(zip(NRMM_CODE_PRODUCTS, c))
             for f, c in zip(floats, codes)]
 

@@ -135,6 +135,27 @@ def _positive(path: Path, key: str, value: float) -> float:
     return float(value)
 
 
+_POSITIVE_PARAMS = ("weight_n", "contact_pressure_kpa", "contact_area_m2", "width_m",
+                    "ground_clearance_m", "power_w", "driveline_efficiency", "max_speed_ms")
+
+
+def params_problem(params: VehicleParams) -> str | None:
+    """What makes a hand-built :class:`VehicleParams` unusable, or None.
+
+    :func:`vehicle_from_table` guarantees these; the NRMM functions divide by them and,
+    compiled with ``error_model='numpy'``, would map a zero as inf or NaN, not raise.
+    """
+    if params.kind not in KINDS.values():
+        return f"kind must be KIND_WHEELED or KIND_TRACKED, got {params.kind!r}"
+    for key in _POSITIVE_PARAMS + (("tire_radius_m",) if params.kind == KIND_WHEELED else ()):
+        value = getattr(params, key)
+        if not (math.isfinite(value) and value > 0):
+            return f"{key} must be positive, got {value!r}"
+    if params.driveline_efficiency > 1:
+        return f"driveline_efficiency must be at most 1, got {params.driveline_efficiency!r}"
+    return None
+
+
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
     """Load and validate a vehicle file; raise :class:`VehicleError` naming file and field."""
     path = vehicle_path(name_or_path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from engine_scene import make_scene, scenario_toml
 from snowmap.engine.run import run_scenario
 from snowmap.errors import UserError
 from snowmap.scenario import load_scenario
+from snowmap.vehicles import load_vehicle
 
 
 def open_da(path):
@@ -68,6 +70,17 @@ def test_api_refuses_arrays_off_the_depth_grid(tmp_path):
     depth = open_da(paths["depth"])
     with pytest.raises(UserError, match="density: not on the depth grid"):
         snowmap.api.mobility(depth, "hemtt", density=open_da(paths["density"])[:10])
+
+
+@pytest.mark.parametrize("field", ["width_m", "ground_clearance_m", "weight_n"])
+def test_api_refuses_a_hand_built_vehicle_that_would_divide_by_zero(tmp_path, field):
+    # The NRMM physics maps a zero divisor as inf or NaN (error_model='numpy'), so the zero
+    # the vehicle loader refuses must be refused here too.
+    paths = make_scene(tmp_path, height=20, width=20)
+    hemtt = load_vehicle("hemtt")
+    broken = dataclasses.replace(hemtt, params=hemtt.params._replace(**{field: 0.0}))
+    with pytest.raises(UserError, match=f"vehicle 'hemtt': {field} must be positive, got 0.0"):
+        snowmap.api.mobility(open_da(paths["depth"]), broken, density=open_da(paths["density"]))
 
 
 def test_dask_backed_arrays_give_a_lazy_dataset_with_the_same_bits(tmp_path):

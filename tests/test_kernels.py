@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 
+import llvmlite.binding as llvm
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -108,17 +109,24 @@ def test_every_product_of_every_class_equals_the_point_model(depth, density, slo
             assert out["valid_range"][i, j] == (r.out_of_range != 0)
 
 
-def test_an_unknown_model_code_is_refused():
-    with pytest.raises(ValueError, match="unknown NRMM model code 7"):
-        run_nrmm_block(np.zeros(SHAPE), np.zeros(SHAPE), np.zeros(SHAPE),
-                       load_vehicle("hemtt").params, (0,), 7, SURFACE_UNDISTURBED, SUBSTRATE_SOIL)
+def test_an_unknown_model_code_maps_invalid_input_as_the_point_model_says():
+    depth = np.array([[0.5, math.nan, 0.0]])
+    out, = run_nrmm_block(depth, np.full(depth.shape, 200.0), np.zeros(depth.shape),
+                          load_vehicle("hemtt").params, (1,), 7, SURFACE_UNDISTURBED,
+                          SUBSTRATE_SOIL)
+    assert nrmm_point(0.5, 200.0, 0.0, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, 1, 7,
+                      load_vehicle("hemtt").params).reason == REASON_INVALID
+    assert out["reason"].tolist() == [[REASON_INVALID, REASON_NODATA, REASON_INVALID]]
+    assert (out["nogo"] == NOGO_NODATA).all() and np.isnan(out["speed"]).all()
 
 
-# Packed float64 arithmetic (mulpd, vaddpd, ...) on any vector register; a scalar loop
-# has only the "sd" forms.
-PACKED_DOUBLE = re.compile(r"\bv?(?:mul|add|sub)pd\s+%[xyz]mm")
+# Packed float64 arithmetic on 4 or 8 lanes; a scalar loop has only the "sd" forms, and
+# LLVM's SLP vectoriser, which packs pairs of scalar operations, uses xmm registers.
+WIDE_PACKED_DOUBLE = re.compile(r"\bv(?:mul|add|sub)pd\s+%[yz]mm")
 
 
+@pytest.mark.skipif(not llvm.get_host_cpu_features().get("avx", False),
+                    reason="the host has no 256-bit vector registers")
 @pytest.mark.parametrize("name", ["_base_pass_updated", "_scenario_pass"])
 def test_the_nrmm_passes_compile_to_vector_code(name):
     # A fresh copy of the pass, compiled as run_nrmm_block compiles the kernel. A libm call,
@@ -133,4 +141,4 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
         args = (1, vehicle) + kept + (np.zeros((1, 4, 1, n), np.float32),
                                       np.zeros((1, 3, 1, n), np.uint8), 0, 0)
     kernels._compile_vectorised(fresh, args)
-    assert PACKED_DOUBLE.search(fresh.inspect_asm(fresh.signatures[0]))
+    assert WIDE_PACKED_DOUBLE.search(fresh.inspect_asm(fresh.signatures[0]))

@@ -81,8 +81,8 @@ def _numpy_chain(arrays, vehicle):
 
 
 def _kernel_call(arrays, job):
-    """One call of :func:`snowmap.kernels.nrmm_kernel` on ``arrays``, into outputs allocated
-    once, as :meth:`Job.compute` would make it (which compiled it, vectorised)."""
+    """A call of :func:`snowmap.kernels.nrmm_kernel` on ``arrays`` for ``job``, writing into
+    outputs allocated once."""
     vehicle = job.vehicle
     chains = np.array([int(name == "chains") for name in job.chain_scenarios], np.int64)
     shape = (len(chains),) + arrays["depth_m"].shape
@@ -152,9 +152,10 @@ def kernel_throughput() -> Section:
         f"| vectorised NumPy (`snowmap/bench/nrmm_numpy.py`) | 1 | {seconds_np:.3f} | {rate_np:.1f} | 1.0x |",
         "",
         f"Best of {KERNEL_REPEATS}, every timing of this figure taken in turns, so that a busy "
-        "spell of the machine hits all alike. The kernel rows write into outputs allocated once, "
-        "as a kernel benchmark does; `Job.compute` allocates them on every call, and the "
-        f"difference is mostly the kernel's page faults on {output_mb:.0f} MB of fresh memory.",
+        "spell of the machine hits all alike. The goal is judged on the first row: the kernel, "
+        "writing into outputs allocated once. `Job.compute`, what the engines call per window, "
+        f"also allocates its outputs ({output_mb:.0f} MB here) and computes the speed gain on "
+        "every call; until December 2026 this figure timed it instead.",
         "",
         "Agreement: " + ("every product of both chain scenarios is bit-identical between "
                          "`Job.compute` and the NumPy implementation." if not mismatches else

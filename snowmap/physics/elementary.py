@@ -2,10 +2,11 @@
 
 The PyPI build of llvmlite has no vector maths library (no SVML, and LLVM's
 ``-vector-library`` option is ignored), so a loop that calls ``math.exp`` stays scalar and
-pays a glibc call per pixel: about 40 % of an NRMM map pixel when the kernel called them.
-These versions are plain arithmetic, so a per-pixel loop that inlines them vectorises.
+pays a glibc call per pixel: the three calls took 11 of an NRMM map pixel's 43 ns when the
+kernel made them. These versions are plain arithmetic, so a per-pixel loop that inlines
+them vectorises.
 
-Accuracy against NumPy (glibc), checked in ``tests/physics/test_elementary.py``:
+Accuracy against glibc, checked in ``tests/physics/test_elementary.py``:
 
 * :func:`exp`: within 1 ulp for ln(DBL_MIN) <= x <= ln(DBL_MAX); 0 below (no subnormal
   results), inf above, NaN for NaN.
@@ -27,15 +28,15 @@ from numba.extending import intrinsic
 
 ROUND_SHIFT = 6755399441055744.0  # 1.5 * 2^52
 LOG2_E = 1.4426950408889634
-LN2_HI = 0.6931471806019545    # ln 2 to 33 bits: n * LN2_HI is exact for |n| < 2^20
+LN2_HI = 0.6931471806019545    # ln 2 rounded to 33 bits: n * LN2_HI is exact, |n| < 2^20
 LN2_LO = -4.2009150726810846e-11  # ln 2 - LN2_HI
 EXP_MAX = 709.782712893384     # ln(DBL_MAX): above, exp overflows
 EXP_MIN = -708.3964185322641   # ln(DBL_MIN): below, exp would be subnormal
 
 TWO_OVER_PI = 0.6366197723675814
-PIO2_1 = 1.5707963267341256    # pi/2 to 33 bits
-PIO2_2 = 6.077100506303966e-11  # the next 33 bits
-PIO2_3 = 2.0222662487959506e-21  # the rest, to double precision
+PIO2_1 = 1.5707963267341256    # pi/2 rounded to 33 bits
+PIO2_2 = 6.077100506303966e-11  # the rest, rounded to 33 bits
+PIO2_3 = 2.0222662487959506e-21  # what remains, to double precision
 TRIG_MAX = 2.0 ** 19 * PIO2_1  # n * PIO2_1 stays exact up to here
 
 

@@ -1,4 +1,5 @@
-"""The vectorisable exp, sin and cos against NumPy's (glibc's), across their domains."""
+"""The vectorisable exp, sin and cos against glibc's (numba's ``math`` functions), across
+their domains."""
 
 from __future__ import annotations
 
@@ -11,19 +12,18 @@ from numba import njit
 from snowmap.physics import elementary
 
 
-@njit
-def _exp(xs):
-    return np.array([elementary.exp(x) for x in xs])
+def _over(f):
+    """``f`` applied to each element of an array, in a numba loop."""
+    @njit
+    def apply(xs):
+        return np.array([f(x) for x in xs])
+    return apply
 
 
-@njit
-def _sin(xs):
-    return np.array([elementary.sin(x) for x in xs])
-
-
-@njit
-def _cos(xs):
-    return np.array([elementary.cos(x) for x in xs])
+_exp, _sin, _cos = _over(elementary.exp), _over(elementary.sin), _over(elementary.cos)
+# glibc's, which the kernels called before (NumPy's own SIMD exp differs from it by 1 ulp
+# in a few % of arguments on AVX-512 machines).
+_glibc_exp, _glibc_sin, _glibc_cos = _over(math.exp), _over(math.sin), _over(math.cos)
 
 
 def _ulps(got, want):
@@ -38,7 +38,7 @@ def test_exp_is_within_one_ulp_of_glibc():
                          RNG.uniform(-30.0, 1.0, 300_000),  # -P/P_w of the NRMM maps
                          -np.abs(RNG.standard_normal(10_000)) * 1e-9,
                          [0.0, -0.0, 1.0, -1.0, elementary.EXP_MIN, elementary.EXP_MAX]])
-    assert _ulps(_exp(xs), np.exp(xs)).max() <= 1.0
+    assert _ulps(_exp(xs), _glibc_exp(xs)).max() <= 1.0
 
 
 def test_exp_at_the_ends_of_its_range():
@@ -48,14 +48,14 @@ def test_exp_at_the_ends_of_its_range():
     assert got[1:].tolist() == [math.inf, 0.0, 0.0, 0.0, math.inf, math.inf]
 
 
-@pytest.mark.parametrize("mine, theirs", [(_sin, np.sin), (_cos, np.cos)])
+@pytest.mark.parametrize("mine, theirs", [(_sin, _glibc_sin), (_cos, _glibc_cos)])
 def test_sin_and_cos_are_within_two_ulp_of_glibc_on_slopes(mine, theirs):
     xs = np.concatenate([RNG.uniform(-0.5 * math.pi, 0.5 * math.pi, 300_000),
                          RNG.standard_normal(10_000) * 1e-9, [0.0, 0.5 * math.pi, -0.5 * math.pi]])
     assert _ulps(mine(xs), theirs(xs)).max() <= 2.0
 
 
-@pytest.mark.parametrize("mine, theirs", [(_sin, np.sin), (_cos, np.cos)])
+@pytest.mark.parametrize("mine, theirs", [(_sin, _glibc_sin), (_cos, _glibc_cos)])
 def test_sin_and_cos_are_within_2e16_absolute_far_out(mine, theirs):
     # Away from +-pi/2 the result can be near 0, where a relative bound says little.
     xs = RNG.uniform(-elementary.TRIG_MAX, elementary.TRIG_MAX, 300_000)

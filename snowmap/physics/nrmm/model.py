@@ -293,7 +293,7 @@ def nrmm_with_chains(base, surface, chains, vehicle):
                                     vehicle.max_speed_ms) * MS_TO_KMH
     return NrmmResult(reason, base.sinkage_m, base.max_sinkage_m, base.snow_resistance_n,
                       chain_mr, grade, rolling, total, peak, high_slip, usable, drawbar,
-                      drawbar * (1.0 / weight), speed, base.out_of_range)
+                      drawbar / weight, speed, base.out_of_range)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
