@@ -15,8 +15,12 @@ Conventions for the output blocks (see :data:`NRMM_PRODUCTS`):
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import os
+import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 import llvmlite.binding as llvm
@@ -249,12 +253,37 @@ def _compile_vectorised(dispatcher, args) -> None:
     signature = tuple(numba.typeof(a) for a in args)
     if signature in dispatcher.overloads:
         return
-    with global_compiler_lock:
+    with global_compiler_lock, _llvm_remarks_dropped():
         llvm.set_option("snowmap", f"-force-vector-width={VECTOR_WIDTH}")
         try:
             dispatcher.compile(signature)
         finally:
             llvm.set_option("snowmap", "-force-vector-width=0")
+
+
+@contextlib.contextmanager
+def _llvm_remarks_dropped():
+    """Drop the lines ``remark: ... loop not vectorized: ...`` that LLVM writes to standard
+    error for each loop a forced vector width cannot vectorise (the kernel's loop over rows
+    calls a function, the legacy model calls pow): they are not errors. Whatever else is
+    written to standard error meanwhile is passed on."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no standard error to write to
+        yield
+        return
+    with tempfile.TemporaryFile() as captured:
+        os.dup2(captured.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            captured.seek(0)
+            lines = captured.read().decode(errors="replace").splitlines(keepends=True)
+            sys.stderr.write("".join(line for line in lines if not line.startswith("remark: ")))
 
 
 def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,

@@ -142,3 +142,18 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
                                       np.zeros((1, 3, 1, n), np.uint8), 0, 0)
     kernels._compile_vectorised(fresh, args)
     assert WIDE_PACKED_DOUBLE.search(fresh.inspect_asm(fresh.signatures[0]))
+
+
+def test_compiling_vectorised_prints_no_llvm_remarks(capfd):
+    # A forced vector width cannot vectorise a loop with an early exit, and LLVM would
+    # print a "remark: ... loop not vectorized" line for it.
+    @njit
+    def doubled_until_positive(xs, out):
+        for j in range(xs.size):
+            if xs[j] > 0.0:
+                break
+            out[j] = 2.0 * xs[j]
+
+    xs = np.linspace(-1.0, 1.0, 8)
+    kernels._compile_vectorised(doubled_until_positive, (xs, np.empty_like(xs)))
+    assert "remark" not in capfd.readouterr().err
