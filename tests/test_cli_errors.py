@@ -94,9 +94,9 @@ CASES = [
     ("unwritable output", dict(out="blocker/sub"), "output folder '{blocker}/sub' cannot be written"),
     ("block size 0", dict(extra=("--block-size", "0")), "block size 0: must be a multiple of 16"),
     ("snow preset for a truck", dict(extra=("--snow", "well-bonded")),
-     "field 'snow' applies to rovers only, and hemtt is an NRMM vehicle"),
+     "snowmap: error: --snow applies to rovers only, and hemtt is an NRMM vehicle"),
     ("chains for a rover", dict(vehicle="frostyboy", extra=("--chains", "with")),
-     "field 'chains' applies to NRMM vehicles only, and frostyboy is a rover"),
+     "snowmap: error: --chains applies to NRMM vehicles only, and frostyboy is a rover"),
 ]
 
 
@@ -114,6 +114,20 @@ def test_map_bad_input(scene, tmp_path, capsys, label, change, message):
     expected = message.format(**{k: str(v) for k, v in paths.items()})
     assert err.startswith("snowmap: error: ") and expected in err, err
     assert not out.exists() or not any(out.glob("*.tif"))
+
+
+@pytest.mark.parametrize("options, message", [
+    (("--sturm", "alpine", "--day-of-year", "300"), "--day-of-year must be in -92..182"),
+    (("--sturm", "arctic", "--day-of-year", "10"), "--sturm: snow class 'arctic': expected one of"),
+    (("--sturm", "alpine"), "missing option --day-of-year"),
+])
+def test_map_errors_name_the_option_not_the_scenario_field(scene, tmp_path, capsys, options,
+                                                           message):
+    folder, paths = scene
+    code = main(["map", "--depth", str(paths["depth"]), "--vehicle", "hemtt", "--out",
+                 str(tmp_path / "out"), "--quiet", *options])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(f"snowmap: error: {message}"), err
 
 
 @pytest.mark.parametrize("name, message", [

@@ -9,7 +9,7 @@ from snowmap.codes import MODELS, SUBSTRATES, SURFACES
 from snowmap.commands.run import add_run_options, overrides
 from snowmap.errors import UserError
 from snowmap.scenario import (CHAIN_CHOICES, DENSITY_UNITS, DEPTH_UNITS, ROVER_SNOW_DEFAULT,
-                              SLOPE_MODES, SWE_UNITS, scenario_from_table)
+                              SLOPE_MODES, SWE_UNITS, ScenarioError, scenario_from_table)
 
 EPILOG = """examples:
   snowmap map --depth depth.tif --density rho.tif --vehicle hemtt --out out/hemtt
@@ -17,6 +17,19 @@ EPILOG = """examples:
               --dem dem.tif --vehicle m113 --chains none --out out/m113
   snowmap map --depth lidar.tif --sturm alpine --day-of-year 60 --vehicle hmmwv --out out/h
 """
+
+COMMAND_LINE = Path("<command line>")
+# The option that sets each field of the scenario this command builds: a scenario error
+# names the field, a user of `snowmap map` knows the option.
+OPTIONS = {"inputs.depth": "--depth", "inputs.depth_unit": "--depth-unit",
+           "inputs.density": "--density", "inputs.density_unit": "--density-unit",
+           "inputs.swe": "--swe", "inputs.swe_unit": "--swe-unit",
+           "inputs.sturm.snow_class": "--sturm", "inputs.sturm.day_of_year": "--day-of-year",
+           "inputs.dem": "--dem", "inputs.slope": "--slope",
+           "inputs.surface_raster": "--surface-raster",
+           "inputs.substrate_raster": "--substrate-raster", "vehicle": "--vehicle",
+           "chains": "--chains", "model": "--model", "surface": "--surface",
+           "substrate": "--substrate", "snow": "--snow", "output": "--out"}
 
 
 def add_parser(sub):
@@ -69,8 +82,25 @@ def run(args) -> int:
              "surface": args.surface, "substrate": args.substrate, "inputs": inputs}
     if args.snow is not None:
         table["snow"] = args.snow
-    scenario = scenario_from_table(table, Path("<command line>")).with_overrides(**overrides(args))
-    from snowmap.engine.run import run_scenario  # heavy: rasterio, matplotlib
+    try:
+        scenario = scenario_from_table(table, COMMAND_LINE).with_overrides(**overrides(args))
+        from snowmap.engine.run import run_scenario  # heavy: rasterio, matplotlib
 
-    run_scenario(scenario, overwrite=args.overwrite, progress=not args.quiet)
+        run_scenario(scenario, overwrite=args.overwrite, progress=not args.quiet)
+    except ScenarioError as error:
+        raise _naming_the_option(error) from None
     return 0
+
+
+def _naming_the_option(error: ScenarioError) -> ScenarioError:
+    """``<command line>: field 'inputs.sturm.day_of_year' must be ...`` as
+    ``--day-of-year must be ...`` (and a missing field as a missing option); other errors
+    as they are."""
+    message = str(error)
+    for prefix, lead in ((f"{COMMAND_LINE}: field '", ""),
+                         (f"{COMMAND_LINE}: missing field '", "missing option ")):
+        if message.startswith(prefix):
+            key, rest = message[len(prefix):].split("'", 1)
+            if key in OPTIONS:
+                return ScenarioError(lead + OPTIONS[key] + rest)
+    return error
