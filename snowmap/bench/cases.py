@@ -83,16 +83,15 @@ def _numpy_chain(arrays, vehicle):
 def _kernel_call(arrays, job):
     """A call of :func:`snowmap.kernels.nrmm_kernel` on ``arrays`` for ``job``, writing into
     outputs allocated once."""
-    vehicle = job.vehicle
     chains = np.array([int(name == "chains") for name in job.chain_scenarios], np.int64)
-    shape = (len(chains),) + arrays["depth_m"].shape
-    floats = np.empty(shape[:1] + (len(NRMM_FLOAT_PRODUCTS),) + shape[1:], np.float32)
-    codes = np.empty(shape[:1] + (len(NRMM_CODE_PRODUCTS),) + shape[1:], np.uint8)
+    block = arrays["depth_m"].shape
+    floats = np.empty((chains.size, len(NRMM_FLOAT_PRODUCTS)) + block, np.float32)
+    codes = np.empty((chains.size, len(NRMM_CODE_PRODUCTS)) + block, np.uint8)
 
     def call():
         nrmm_kernel(arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"],
                     arrays["surface"], arrays["substrate"], job.surface, job.substrate, chains,
-                    job.model, vehicle, floats, codes)
+                    job.model, job.vehicle, floats, codes)
     return call
 
 
