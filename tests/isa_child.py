@@ -83,12 +83,11 @@ def main(register: str, run: bool) -> int:
         found = mismatches(vehicle)
     else:  # compile only: the host cannot run this target's instructions
         depth, density, slope, surface, substrate = block()
-        kernels.compile_vectorised(kernels._nrmm_kernel, (
+        kernels.compile_vectorised(kernels.map_kernel(MODEL_UPDATED, SINKAGE_BOUNDED), (
             depth, density, slope, surface, substrate, SURFACE_UNDISTURBED, SUBSTRATE_SOIL,
-            np.zeros(2, np.int64), MODEL_UPDATED, vehicle,
+            np.zeros(2, np.int64), vehicle,
             np.empty((2, len(kernels.FLOAT_PRODUCTS)) + depth.shape, np.float32),
-            np.empty((2, len(kernels.CODE_PRODUCTS)) + depth.shape, np.uint8), SINKAGE_BOUNDED,
-            0, 1))
+            np.empty((2, len(kernels.CODE_PRODUCTS)) + depth.shape, np.uint8), 0, 1))
         found = []
     counts = {}
     for name in PASSES:

@@ -71,7 +71,7 @@ def test_quiet_by_default(scene, capsys):
 @pytest.mark.parametrize("cached, quiet, said", [(False, False, True), (True, False, False),
                                                  (False, True, False)])
 def test_a_line_before_the_kernels_compile(monkeypatch, capsys, cached, quiet, said):
-    monkeypatch.setattr(run_command, "kernels_cached", lambda family="nrmm": cached)
+    monkeypatch.setattr(run_command, "kernels_cached", lambda family="nrmm", settings=None: cached)
     run_command.announce_compile(quiet)
     assert ("compiling the map kernels" in capsys.readouterr().err) is said
 
@@ -99,3 +99,40 @@ def test_the_compile_check_reads_each_familys_own_kernel_cache():
     run_rover_block(*one, table)
     assert run_command.kernels_cached("nrmm") and run_command.kernels_cached("rover")
     assert not run_command.kernels_cached("no such family")
+
+
+LEGACY_ONLY = """
+import json
+import numpy as np
+import snowmap.commands.run as run_command
+from snowmap.codes import MODEL_LEGACY, SUBSTRATE_SOIL, SURFACE_UNDISTURBED
+from snowmap.kernels.nrmm import run_nrmm_block
+from snowmap.vehicles import load_vehicle
+
+nrmm = dict(chains="both", model="legacy", sinkage="bounded", surface="undisturbed",
+            substrate="soil")
+before = run_command.kernels_cached("nrmm", nrmm)
+run_nrmm_block(np.full((1, 1), 0.3), np.full((1, 1), 250.0), np.zeros((1, 1)),
+               load_vehicle("m113").params, (0,), MODEL_LEGACY, SURFACE_UNDISTURBED,
+               SUBSTRATE_SOIL)
+print(json.dumps([before, run_command.kernels_cached("nrmm", nrmm),
+                  run_command.kernels_cached("nrmm", {**nrmm, "model": "updated"})]))
+"""
+
+
+@pytest.mark.slow
+def test_the_compile_check_looks_for_the_kernel_of_the_scenarios_own_model(tmp_path):
+    # Each model has a kernel of its own (snowmap.kernels.nrmm.map_kernel), whose cache
+    # entries share one index: after a legacy map the legacy kernel is cached and the
+    # updated one is not, so a legacy-only user hears the line once and an updated-model
+    # user still hears it before the updated kernel compiles.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.run([sys.executable, "-c", LEGACY_ONLY], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert json.loads(proc.stdout.splitlines()[-1]) == [False, True, False]

@@ -77,32 +77,38 @@ def overrides(args) -> dict:
             "compress": args.compress}
 
 
-def kernels_cached(family_name: str = "nrmm") -> bool:
-    """Whether numba's cache holds the family's map kernel (``ModelFamily.map_kernel``)
+def kernels_cached(family_name: str = "nrmm", settings=None) -> bool:
+    """Whether numba's cache holds the map kernel of the family for these scenario
+    settings (``ModelFamily.map_kernel_for``; default: the family's default settings)
     compiled for this CPU: an entry for this process's target CPU and features (numba's
-    cache key holds both, so a cache left by another CPU does not count) in an index that
-    is not stale."""
+    cache key holds both, so a cache left by another CPU does not count) and for this
+    kernel's code and constants (a family's kernels of other settings share the index) in
+    an index that is not stale."""
     try:
         from snowmap.families import FAMILIES
 
-        dispatcher = FAMILIES[family_name].map_kernel
+        family = FAMILIES[family_name]
+        dispatcher = family.map_kernel_for(settings or family.scenario_fields)
         codegen = dispatcher.targetctx.codegen()
-        index = dispatcher._cache._cache_file._load_index()  # {} when stale or absent
-        return any(key[1] == codegen.magic_tuple() for key in index)
+        cache = dispatcher._cache
+        wanted = cache._index_key(None, codegen)[1:]  # (CPU, (code hash, constants hash))
+        index = cache._cache_file._load_index()  # {} when stale or absent
+        return any(key[1:] == wanted for key in index)
     except Exception:  # noqa: BLE001 - numba internals: unknown means "say it"
         return False
 
 
 def announce_compile(quiet: bool, scenario=None) -> None:
     """One line before a run that will compile the kernels (the first run sits silent
-    for a while otherwise): those of the scenario's family (default: the NRMM ones, which
-    the demo compiles first)."""
-    family = "nrmm"
+    for a while otherwise): those of the scenario's family and settings (default: the
+    NRMM ones of the default settings, which the demo compiles first)."""
+    family, settings = "nrmm", None
     if scenario is not None:
         from snowmap.families import resolve_model
 
-        family = resolve_model(scenario)[0].name
-    if not quiet and not kernels_cached(family):
+        found, _, settings = resolve_model(scenario)
+        family = found.name
+    if not quiet and not kernels_cached(family, settings):
         print("snowmap: compiling the map kernels for this CPU (first run only, about 20 s; "
               "cached for later runs)...", file=sys.stderr, flush=True)
 

@@ -51,7 +51,7 @@ class ModelFamily(ABC):
         any other family field in a scenario is an error.
     title_words : str   what figure titles add after the model label ("NRMM snow").
     map_kernel : numba dispatcher   the kernel whose cache entry tells whether a first map
-        of the family will compile (``snowmap run`` then says so).
+        of the family will compile (``snowmap run`` then says so); see :meth:`map_kernel_for`.
     """
 
     name: str
@@ -113,6 +113,12 @@ class ModelFamily(ABC):
                                     f"{record.name}, a {self.record_kind} of the {self.name} "
                                     f"family (its fields: {', '.join(self.scenario_fields)})")
         return {key: given.get(key) or default for key, default in self.scenario_fields.items()}
+
+    def map_kernel_for(self, settings: Mapping[str, str]):
+        """The numba dispatcher a map with these settings compiles first (its cache entry
+        says whether it will): :attr:`map_kernel`, unless the family compiles a kernel per
+        setting."""
+        return self.map_kernel
 
     def tags(self, record, settings: Mapping[str, str]) -> dict[str, str]:
         """The family's tags of every output file and the summary."""

@@ -60,7 +60,6 @@ class NrmmFamily(ModelFamily):
     reasons = NRMM_REASONS
     validity_bits = tuple((bit, name) for name, bit in BITS.items())
     products = kernel.PRODUCTS + (OUT_OF_RANGE,)
-    map_kernel = kernel.MAP_KERNEL
     scenario_fields = {"chains": "both", "model": "updated", "sinkage": "bounded",
                        "surface": "undisturbed", "substrate": "soil"}
     title_words = " NRMM snow"
@@ -99,6 +98,10 @@ class NrmmFamily(ModelFamily):
                           substrate=SUBSTRATES[settings["substrate"]], scenarios=scenarios,
                           sinkage=SINKAGES[settings["sinkage"]],
                           uncertainty=uncertainty)
+
+    def map_kernel_for(self, settings):
+        """A kernel per model and sinkage (:func:`snowmap.kernels.nrmm.map_kernel`)."""
+        return kernel.map_kernel(MODELS[settings["model"]], SINKAGES[settings["sinkage"]])
 
     def model_label(self, settings):
         return settings["model"]
