@@ -225,13 +225,13 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
         if sinkage == SINKAGE_BOUNDED:
             _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
                             vehicle, floats_kept, flags_kept)
-        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                    model, vehicle, floats_kept, flags_kept, sinkage)
+        _belly_pass_updated(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                            vehicle, floats_kept, flags_kept, sinkage)
     elif model == MODEL_LEGACY:
         _fast_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
                           default_surface, default_substrate, vehicle, floats_kept, flags_kept)
-        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                    model, vehicle, floats_kept, flags_kept, sinkage)
+        _belly_pass_legacy(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                           vehicle, floats_kept, flags_kept, sinkage)
     else:
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
 
@@ -320,7 +320,8 @@ def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substr
             flags_kept[f, j] = flags_deep[f, k]
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+# Inlined into a pass per model (_belly_pass_for), where the model is a constant.
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
                 vehicle, floats_kept, flags_kept, sinkage):
     """Last: nrmm_base with the user's ``sinkage`` where the sinkage so far (the belly
@@ -345,6 +346,22 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
             floats_kept[f, j] = value
         flags_kept[0, j] = b.on_ice
         flags_kept[1, j] = b.out_of_range
+
+
+def _belly_pass_for(model):
+    """:func:`_belly_pass` of one model, compiled with the model as a constant: numba then
+    types only that model's physics (the legacy model's motion resistance is not compiled
+    for an updated-model map, nor the updated one's for a legacy map)."""
+    @njit(cache=True, nogil=True, error_model='numpy')
+    def belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
+                   floats_kept, flags_kept, sinkage):
+        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                    vehicle, floats_kept, flags_kept, sinkage)
+    return belly_pass
+
+
+_belly_pass_updated = _belly_pass_for(MODEL_UPDATED)
+_belly_pass_legacy = _belly_pass_for(MODEL_LEGACY)
 
 
 @njit(cache=True, nogil=True)
