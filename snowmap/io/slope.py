@@ -10,9 +10,11 @@ import functools
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from pyproj import CRS, Transformer
 from rasterio.transform import Affine
+
+from snowmap.kernels.common import run_rows
 
 
 def slope_horn(elevation_m, dx_m, dy_m):
@@ -56,7 +58,7 @@ def slope_horn(elevation_m, dx_m, dy_m):
     dx_rows = np.ascontiguousarray(np.broadcast_to(dx_m, (h, 1))[:, 0], np.float64)
     dy_rows = np.ascontiguousarray(np.broadcast_to(dy_m, (h, 1))[:, 0], np.float64)
     out = np.empty((h, w))
-    _slope_horn_kernel(z, dx_rows, dy_rows, out)
+    run_rows(_slope_horn_kernel, h, z, dx_rows, dy_rows, out)
     return out
 
 
@@ -74,10 +76,13 @@ def horn_slope_rad(z, i, j, dx_m, dy_m):
     return math.atan(math.sqrt(dzdx * dzdx + dzdy * dzdy))
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _slope_horn_kernel(z, dx_rows, dy_rows, out):
+# Rows on threads (run_rows), not prange: a parallel loop compiled the slope twice more on
+# a first map (0.8 -> 0.4 s CPU, measured).
+@njit(cache=True, nogil=True)
+def _slope_horn_kernel(z, dx_rows, dy_rows, out, first, step):
+    """Rows ``first``, ``first + step``, ... of :func:`slope_horn`."""
     h, w = out.shape
-    for i in prange(h):
+    for i in range(first, h, step):
         for j in range(w):
             out[i, j] = horn_slope_rad(z, i, j, dx_rows[i], dy_rows[i])
 

@@ -33,3 +33,19 @@ def thread_pool() -> ThreadPoolExecutor:
     """The kernels' one pool of Python threads (as many as numba's): the map kernels are
     serial numba functions that release the GIL, run a share of the rows each."""
     return ThreadPoolExecutor(max_workers=numba.config.NUMBA_NUM_THREADS)
+
+
+def run_rows(kernel, rows, *args) -> None:
+    """``kernel(*args, first, step)`` on every thread of :func:`thread_pool` (as many as
+    numba's, at most ``rows``): a serial numba kernel that releases the GIL and does rows
+    ``first``, ``first + step``, ... of a block.
+
+    Instead of numba's ``prange``, whose parallel loop compiles the kernel twice more (its
+    gufunc and its caller) on the first run.
+    """
+    threads = min(numba.get_num_threads(), rows)
+    if threads <= 1:
+        kernel(*args, 0, 1)
+        return
+    for done in [thread_pool().submit(kernel, *args, first, threads) for first in range(threads)]:
+        done.result()

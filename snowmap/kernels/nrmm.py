@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import functools
 
-import numba
 import numpy as np
 from numba import njit
 
@@ -38,7 +37,7 @@ from snowmap.codes import (
     SINKAGE_UNBOUNDED,
     SURFACE_UNDISTURBED,
 )
-from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, thread_pool
+from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
 from snowmap.physics.nrmm.model import NrmmBase, nrmm_base, nrmm_with_chains
 from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
@@ -98,14 +97,8 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     kernel = map_kernel(model, sinkage)
     args = (depth_m, density_kg_m3, slope_rad, surface, substrate, np.int64(default_surface),
             np.int64(default_substrate), chains, vehicle, floats, codes)
-    threads = min(numba.get_num_threads(), depth_m.shape[0])
     compile_vectorised(kernel, args + (0, 1))
-    if threads <= 1:
-        kernel(*args, 0, 1)
-        return
-    # Every threads-th row per thread; the kernel releases the GIL.
-    for done in [thread_pool().submit(kernel, *args, first, threads) for first in range(threads)]:
-        done.result()
+    run_rows(kernel, depth_m.shape[0], *args)
 
 
 def map_kernel(model, sinkage):

@@ -6,17 +6,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from snowmap.kernels.common import run_rows
 from snowmap.physics.snow import bulk_density_sturm2010, density_from_swe
 
 
-@njit(cache=True, nogil=True, parallel=True)
 def sturm_density_kernel(depth_m, day_of_year, snow_class, out):
     """Density [kg/m^3] from depth by :func:`~snowmap.physics.snow.bulk_density_sturm2010`,
-    per pixel (NaN depth stays NaN)."""
+    per pixel (NaN depth stays NaN), into ``out``; rows on threads (:func:`run_rows`)."""
+    run_rows(_sturm_rows, depth_m.shape[0], np.ascontiguousarray(depth_m, np.float64),
+             day_of_year, snow_class, out)
+
+
+@njit(cache=True, nogil=True)
+def _sturm_rows(depth_m, day_of_year, snow_class, out, first, step):
+    """Rows ``first``, ``first + step``, ... of :func:`sturm_density_kernel`."""
     ny, nx = depth_m.shape
-    for i in prange(ny):
+    for i in range(first, ny, step):
         for j in range(nx):
             d = depth_m[i, j]
             out[i, j] = np.nan if math.isnan(d) else bulk_density_sturm2010(d, day_of_year, snow_class)
