@@ -120,7 +120,9 @@ def _kernel_for(model, sinkage):
     constants: numba then types and compiles only the passes and the physics of that model
     and code (one kernel for both models compiled the other model's fast pass and physics
     too, about 1.5 s CPU of an updated map's first compile, measured)."""
-    @njit(cache=True, nogil=True)
+    # error_model as the row it inlines: numba compiles a numpy allocation once per error
+    # model, and the passes' are numpy's.
+    @njit(cache=True, nogil=True, error_model='numpy')
     def kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
                default_substrate, chains, vehicle, floats, codes, first, step):
         """Rows ``first``, ``first + step``, ... of :func:`nrmm_kernel`."""
