@@ -19,7 +19,8 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from snowmap.catalogue import BELLY_DRAG, DRAWBAR, NOGO, REASON_NRMM, RESISTANCE, SINKAGE, SPEED, VALID_RANGE
 from snowmap.codes import (
@@ -220,13 +221,13 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
         if sinkage == SINKAGE_BOUNDED:
             _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
                             vehicle, floats_kept, flags_kept)
-        _belly_pass_updated(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            vehicle, floats_kept, flags_kept, sinkage)
+        _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                          model, vehicle, floats_kept, flags_kept, sinkage)
     elif model == MODEL_LEGACY:
         _fast_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
                           default_surface, default_substrate, vehicle, floats_kept, flags_kept)
-        _belly_pass_legacy(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                           vehicle, floats_kept, flags_kept, sinkage)
+        _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                          model, vehicle, floats_kept, flags_kept, sinkage)
     else:
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
 
@@ -315,8 +316,7 @@ def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substr
             flags_kept[f, j] = flags_deep[f, k]
 
 
-# Inlined into a pass per model (_belly_pass_for), where the model is a constant.
-@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+@njit(cache=True, nogil=True, error_model='numpy')
 def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
                 vehicle, floats_kept, flags_kept, sinkage):
     """Last: nrmm_base with the user's ``sinkage`` where the sinkage so far (the belly
@@ -343,20 +343,56 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
         flags_kept[1, j] = b.out_of_range
 
 
+# _belly_pass to inline where the model is a constant (an inlined function is typed in its
+# caller: no cache entry of its own).
+_belly_pass_inlined = njit(nogil=True, error_model='numpy', inline='always')(_belly_pass.py_func)
+
+
 def _belly_pass_for(model):
     """:func:`_belly_pass` of one model, compiled with the model as a constant: numba then
-    types only that model's physics (the legacy model's motion resistance is not compiled
-    for an updated-model map, nor the updated one's for a legacy map)."""
+    types only that model's physics (an updated-model map compiles no legacy motion
+    resistance, a legacy map no updated one; about 1 s CPU, measured)."""
     @njit(cache=True, nogil=True, error_model='numpy')
     def belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
                    floats_kept, flags_kept, sinkage):
-        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                    vehicle, floats_kept, flags_kept, sinkage)
+        _belly_pass_inlined(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                            model, vehicle, floats_kept, flags_kept, sinkage)
     return belly_pass
 
 
 _belly_pass_updated = _belly_pass_for(MODEL_UPDATED)
 _belly_pass_legacy = _belly_pass_for(MODEL_LEGACY)
+
+
+def _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                      vehicle, floats_kept, flags_kept, sinkage):
+    """:func:`_belly_pass`; in compiled code :func:`_belly_pass_updated` or
+    :func:`_belly_pass_legacy` where ``model`` is a constant (a map kernel of
+    :func:`map_kernel`), the one pass for both models where it is not (the Monte Carlo
+    kernel), which compiles once instead of twice."""
+    _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                vehicle, floats_kept, flags_kept, sinkage)
+
+
+@overload(_model_belly_pass, prefer_literal=True, inline='always',
+          jit_options={"error_model": "numpy"})
+def _model_belly_pass_typed(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                            model, vehicle, floats_kept, flags_kept, sinkage):
+    if isinstance(model, types.IntegerLiteral) and model.literal_value in (MODEL_UPDATED,
+                                                                           MODEL_LEGACY):
+        one = _belly_pass_updated if model.literal_value == MODEL_UPDATED else _belly_pass_legacy
+
+        def of_the_model(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                         model, vehicle, floats_kept, flags_kept, sinkage):
+            one(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
+                floats_kept, flags_kept, sinkage)
+        return of_the_model
+
+    def of_either(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                  vehicle, floats_kept, flags_kept, sinkage):
+        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                    vehicle, floats_kept, flags_kept, sinkage)
+    return of_either
 
 
 @njit(cache=True, nogil=True)
