@@ -109,7 +109,7 @@ def announce_compile(quiet: bool, scenario=None) -> None:
         found, _, settings = resolve_model(scenario)
         family = found.name
     if not quiet and not kernels_cached(family, settings):
-        print("snowmap: compiling the map kernels for this CPU (first run only, about 20 s; "
+        print("snowmap: compiling the map kernels for this CPU (first run only, about 15 s; "
               "cached for later runs)...", file=sys.stderr, flush=True)
 
 
