@@ -345,7 +345,8 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
 
 # _belly_pass to inline where the model is a constant (an inlined function is typed in its
 # caller: no cache entry of its own).
-_belly_pass_inlined = njit(nogil=True, error_model='numpy', inline='always')(_belly_pass.py_func)
+_belly_pass_inlined = njit(nogil=True, error_model="numpy", inline="always")(
+    getattr(_belly_pass, "py_func", _belly_pass))  # a plain function under NUMBA_DISABLE_JIT
 
 
 def _belly_pass_for(model):
