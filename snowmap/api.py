@@ -89,6 +89,18 @@ def _sample(values, side: int = 1024) -> np.ndarray:
     return sample[np.isfinite(sample)].ravel()
 
 
+def _flag_attrs(spec) -> dict:
+    """CF flag attributes of a categorical band (``flag_values``) or a bitmask
+    (``flag_masks``), with their ``flag_meanings``."""
+    if spec.categorical:
+        return {"flag_values": list(spec.categories),
+                "flag_meanings": " ".join(v.replace(" ", "_") for v in spec.categories.values())}
+    if spec.bits:
+        return {"flag_masks": [value for value, _ in spec.bits],
+                "flag_meanings": " ".join(name for _, name in spec.bits)}
+    return {}
+
+
 def _compute(job: Job, recipe, raw: dict, pixel_m: float, samples: int) -> dict:
     """The input edge and ``job.compute`` on numpy arrays, or lazily per dask chunk: every
     band of :meth:`Job.outputs` and table of :meth:`Job.tables` (``samples`` rows each,
@@ -219,15 +231,13 @@ def mobility(depth: xr.DataArray, vehicle, *, density: xr.DataArray | None = Non
             pass
     values = _compute(job, recipe, raw, pixel_m, scenario.uncertainty.samples)
     data_vars = {}
-    for key, product in outputs.items():
-        spec = product.spec(key[1])
+    specs = job.specs()
+    for key in outputs:
+        spec = specs[names[key]]
         data_vars[names[key]] = xr.DataArray(
             values[key].astype(spec.dtype), coords=depth2d.coords, dims=depth2d.dims,
             attrs={"long_name": spec.description, "units": spec.units, "_FillValue": spec.nodata,
-                   **({"flag_values": list(spec.categories),
-                       "flag_meanings": " ".join(v.replace(" ", "_")
-                                                 for v in spec.categories.values())}
-                      if spec.categorical else {})})
+                   **_flag_attrs(spec)})
     y = depth2d.dims[0]
     for key, product in job.tables().items():  # by (realisation, row): no band
         spec = product.spec(key[1])

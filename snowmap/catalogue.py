@@ -74,12 +74,16 @@ class Product:
     def categorical(self) -> bool:
         return self.categories is not None
 
-    def spec(self, scenario: str | None) -> ProductSpec:
-        """The writer's spec of this product for one scenario (or the run)."""
+    def spec(self, scenario: str | None, bits: tuple[tuple[int, str], ...] = ()) -> ProductSpec:
+        """The writer's spec of this product for one scenario (or the run); ``bits`` names
+        a bitmask's flags (the family's ``validity_bits``)."""
         label = SCENARIO_LABELS.get(scenario, scenario or "")
+        group = ("chain comparison" if self.derive is not None
+                 else label if self.per_scenario and label else "every scenario")
         return ProductSpec(self.dtype, self.nodata, self.description.format(label=label).strip(),
                            self.units, categories=self.categories, colors=self.colors,
-                           ramp=self.ramp, style_group=self.name, bitmask=self.bitmask)
+                           ramp=self.ramp, style_group=self.name, bitmask=self.bitmask,
+                           bits=tuple(bits) if self.bitmask else (), group=group)
 
 
 def output_name(product: Product | str, scenario: str | None) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,13 @@ def test_api_equals_the_geotiffs_bit_for_bit(tmp_path):
         with rasterio.open(tmp_path / "out" / f"{name}.tif") as f:
             assert np.array_equal(f.read(1), ds[name].values, equal_nan=True), name
     assert ds["speed_chains"].attrs["units"] == "km/h"
+    # CF flags: a bitmask's masks and their names, as the GeoTIFF's BITS tag has them.
+    with rasterio.open(tmp_path / "out" / "out_of_range.tif") as f:
+        bits = json.loads(f.tags(1)["BITS"])
+    attrs = ds["out_of_range"].attrs
+    assert [str(m) for m in attrs["flag_masks"]] == list(bits)
+    assert attrs["flag_meanings"].split() == list(bits.values())
+    assert ds["nogo_chains"].attrs["flag_meanings"] == "GO NOGO"
 
 
 @pytest.mark.slow

@@ -165,6 +165,9 @@ def test_stac_item_validates_and_describes_every_product(run):
             assert names[1] in ("NOGO", "traction", "outside")
         elif name == "out_of_range":  # a bitmask: no min/max that would read as a scale
             assert "statistics" not in band
+            fields = asset["classification:bitfields"]  # one named flag per fitted range
+            assert [(f["offset"], f["name"]) for f in fields] == [
+                (bit.bit_length() - 1, flag) for bit, flag in FAMILIES["nrmm"].validity_bits]
         else:
             stats = band["statistics"]
             assert stats["minimum"] <= their_band["statistics"]["minimum"] + 1e-6

@@ -229,7 +229,7 @@ def floor_inputs(scenario_path: Path, reference: Path) -> FloorInputs:
     """The run's windows and product values, loaded from the finished run in ``reference``."""
     scenario = load_scenario(scenario_path)
     job = Job.for_run(*resolve_model(scenario))
-    specs = {job.output_names()[key]: p.spec(key[1]) for key, p in job.outputs().items()}
+    specs = job.specs()
     block = scenario.block_size
     with rasterio.open(scenario.inputs.depth) as ds:
         grid = Grid(ds.crs, ds.transform, ds.width, ds.height)

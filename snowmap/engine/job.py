@@ -16,6 +16,7 @@ import numpy as np
 
 from snowmap.catalogue import DERIVED, Product, RunContext, output_name
 from snowmap.families import BlockModel, ModelFamily
+from snowmap.io.write import ProductSpec
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class Job:
     products: tuple[Product, ...]     # filled by the family kernel, per scenario (or run)
     derived: tuple[Product, ...]      # computed from them (e.g. the chains speed gain)
     selected: frozenset[str] | None = None  # the products a user asked for (None: all)
+    validity_bits: tuple[tuple[int, str], ...] = ()  # the family's out_of_range flags
 
     @classmethod
     def for_run(cls, family: ModelFamily, record, settings: Mapping[str, str],
@@ -45,7 +47,8 @@ class Job:
                 raise ScenarioError(f"unknown product {unknown[0]!r} for {record.name} "
                                     f"(its products: {', '.join(known)})")
             products = frozenset(products)
-        return cls(model=model, products=kernel_products, derived=derived, selected=products)
+        return cls(model=model, products=kernel_products, derived=derived, selected=products,
+                   validity_bits=tuple(family.validity_bits))
 
     @property
     def scenarios(self) -> tuple[str, ...]:
@@ -72,6 +75,12 @@ class Job:
         """The :class:`~snowmap.catalogue.RunContext` of this job's consumers."""
         return RunContext(self.scenarios, frozenset(p.name for p in self.products), grid,
                           uncertainty)
+
+    def specs(self) -> dict[str, ProductSpec]:
+        """The writer's spec of each output band, by file stem, in file order."""
+        names = self.output_names()
+        return {names[key]: product.spec(key[1], self.validity_bits)
+                for key, product in self.outputs().items()}
 
     def output_names(self) -> dict[tuple[str, str | None], str]:
         """The file stem (and API variable name) of each result key."""

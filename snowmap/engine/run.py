@@ -68,7 +68,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                 "snowmap_version": __version__, "created": created,
                 **{f"input_{role}": Path(p).name for role, p in scene.paths.items()}}
         names = job.output_names()
-        specs = {names[key]: product.spec(key[1]) for key, product in job.outputs().items()}
+        specs = job.specs()
         summaries = {s: ScenarioSummary(s, family.reasons, family.validity_bits)
                      for s in job.scenarios}
         comparison = ChainComparison() if {"nochains", "chains"} <= set(job.scenarios) else None

@@ -32,6 +32,12 @@ RAMPS = {
                     (1.0, (44, 123, 182, 255))),
 }
 NOGO_SPEED_RGBA = (204, 51, 17, 255)
+# A bitmask's flags: P. Tol's colour-blind-safe "muted" qualitative scheme, in bit order;
+# a pixel inside every range (0) is pale grey.
+FLAG_COLOURS = ((204, 102, 119, 255), (51, 34, 136, 255), (221, 204, 119, 255),
+                (17, 119, 51, 255), (136, 204, 238, 255), (136, 34, 85, 255),
+                (68, 170, 153, 255), (153, 153, 51, 255), (170, 68, 153, 255))
+INSIDE_RGBA = (240, 240, 240, 255)
 
 QGIS_VERSION = "3.28.0"  # the oldest long-term release whose style format this follows
 
@@ -90,6 +96,29 @@ def pseudocolor_qml(stops) -> str:
         ET.SubElement(shader, "item", value=_num(value), color=_hex(rgba), alpha=str(rgba[3]),
                       label=label)
     return _document(renderer, resampling="bilinear")
+
+
+def bitmask_qml(bits) -> str:
+    """A QGIS style for a bitmask band whose flags are ``bits`` (``((1 << i, name), ...)``).
+
+    QGIS styles cannot test a bit, so the classes go by the highest flag set: a discrete
+    ramp whose class i holds the values 2^i to 2^(i+1) - 1, labelled with flag i's name (the
+    lower flags may be set too: the pixel's value says which). 0 is "inside every range".
+    """
+    stops = [(0.0, INSIDE_RGBA, "0: inside every fitted range")]
+    for i, (value, name) in enumerate(sorted(bits)):
+        stops.append((float(2 * value - 1), FLAG_COLOURS[i % len(FLAG_COLOURS)],
+                      f"{name} ({value}), maybe with flags listed above"))
+    vmax = stops[-1][0]
+    renderer = _renderer("singlebandpseudocolor", classificationMin="0",
+                         classificationMax=_num(vmax))
+    shader = ET.SubElement(ET.SubElement(renderer, "rastershader"), "colorrampshader",
+                           colorRampType="DISCRETE", classificationMode="1", clip="0",
+                           minimumValue="0", maximumValue=_num(vmax), labelPrecision="0")
+    for value, rgba, label in stops:
+        ET.SubElement(shader, "item", value=_num(value), color=_hex(rgba), alpha=str(rgba[3]),
+                      label=label)
+    return _document(renderer, resampling="nearestNeighbour")
 
 
 def _renderer(kind, **attrs):

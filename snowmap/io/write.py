@@ -50,7 +50,7 @@ from rasterio.windows import Window
 
 from snowmap.errors import UserError
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
-from snowmap.io.styles import RAMPS, paletted_qml, pseudocolor_qml, ramp_stops
+from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
 log = logging.getLogger("snowmap")
 
@@ -119,6 +119,9 @@ class ProductSpec:
         range of all their values (e.g. the speed without and with chains).
     bitmask : bool   an integer band whose bits are flags: NEAREST overviews (an average
         of two masks would set other bits), like a categorical band.
+    bits : ((value, name), ...)   a bitmask's flags (value 1 << i for bit i): a ``BITS``
+        band tag, the STAC item's bitfields and the QGIS style's legend name them.
+    group : str   the layer group a QGIS project shows the band in.
     """
 
     dtype: str
@@ -130,6 +133,8 @@ class ProductSpec:
     ramp: str = "sequential"
     style_group: str | None = None
     bitmask: bool = False
+    bits: tuple[tuple[int, str], ...] = ()
+    group: str = ""
 
     def __post_init__(self):
         kind = np.dtype(self.dtype).kind
@@ -149,6 +154,9 @@ class ProductSpec:
             raise ValueError(f"unknown ramp {self.ramp!r} (use {', '.join(RAMPS)})")
         if self.bitmask and kind not in "ui":
             raise ValueError("a bitmask needs an integer dtype")
+        if self.bits and not (self.bitmask and all(v > 0 and v & (v - 1) == 0
+                                                   for v, _ in self.bits)):
+            raise ValueError("bits need a bitmask band and one power of two per flag")
 
     @property
     def categorical(self) -> bool:
@@ -445,6 +453,8 @@ class OutputSet:
         if spec.categorical:
             names = {str(code): name for code, name in sorted(spec.categories.items())}
             ds.update_tags(1, CATEGORIES=json.dumps(names))
+        if spec.bits:
+            ds.update_tags(1, BITS=json.dumps({str(value): flag for value, flag in spec.bits}))
         if spec.colors:
             ds.write_colormap(1, dict(spec.colors))
         return ds
@@ -671,6 +681,8 @@ class OutputSet:
             entries = [(code, colors.get(code, (128, 128, 128, 255)), label)
                        for code, label in sorted(spec.categories.items())]
             return paletted_qml(entries)
+        if spec.bitmask:
+            return bitmask_qml(spec.bits)
         group = [other for other, s in self.specs.items()
                  if other == name or (spec.style_group is not None and s.style_group == spec.style_group)]
         ranges = [self._range[other] for other in group if other in self._range]

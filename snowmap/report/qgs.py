@@ -1,7 +1,8 @@
 """``project.qgs``: a QGIS project that opens every product of a run, styled.
 
 One layer group per chain scenario (``without chains``, ``with chains``), the chain
-comparison in its own group; in each group the NOGO layer is on top, then the reason,
+comparison and the bands of the whole run in their own groups (each band's
+:attr:`~snowmap.io.write.ProductSpec.group`, from the catalogue); in each group the NOGO layer is on top, then the reason,
 the speed and the validity-range layers, then the rest. The project CRS is the map's.
 Each layer carries the style of its ``.qml`` file, embedded (QGIS reads a project's
 layer styles from the project, not from the ``.qml`` beside the file), except that in
@@ -16,10 +17,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from snowmap.catalogue import SCENARIO_LABELS
 from snowmap.codes import NOGO_GO
 from snowmap.io.styles import paletted_qml
 
-LABELS = {"nochains": "without chains", "chains": "with chains"}
+# The groups of the chain scenarios, in the order they are listed (the first is shown).
+SCENARIO_GROUPS = tuple(label for label in SCENARIO_LABELS.values() if label)
 # Order inside a group, top first: what a planner reads first is drawn on top.
 PRODUCT_ORDER = ("nogo", "reason", "speed", "valid_range")
 VISIBLE = ("nogo", "speed")
@@ -49,7 +52,7 @@ def project_qgs(title: str, grid, specs, styles) -> str:
                               checked="Qt::Checked" if g == 0 else "Qt::Unchecked")
         ET.SubElement(group, "customproperties")
         for name in names:
-            visible = _product(name) in VISIBLE or len(names) == 1
+            visible = specs[name].style_group in VISIBLE or len(names) == 1
             node = ET.SubElement(group, "layer-tree-layer", id=_layer_id(name),
                                  name=specs[name].description, source=f"./{name}.tif",
                                  providerKey="gdal", expanded="0", legend_exp="",
@@ -81,25 +84,18 @@ def write_project(path, title: str, out) -> None:
         f.write(project_qgs(title, out.grid, out.specs, styles))
 
 
-def _product(name: str) -> str:
-    head, _, tail = name.rpartition("_")
-    return head if tail in LABELS else name
-
-
 def _groups(specs) -> dict[str, list[str]]:
+    """Layer names by group (:attr:`ProductSpec.group`), each group in PRODUCT_ORDER."""
     groups: dict[str, list[str]] = {}
-    for name in specs:
-        head, _, tail = name.rpartition("_")
-        # A product of the whole run (one band for every scenario) has no scenario suffix.
-        label = LABELS.get(tail, "chain comparison" if head == "comparison" else "every scenario")
-        groups.setdefault(label, []).append(name)
+    for name, spec in specs.items():
+        groups.setdefault(spec.group or "every scenario", []).append(name)
 
     def rank(name):
-        product = _product(name)
+        product = specs[name].style_group
         return PRODUCT_ORDER.index(product) if product in PRODUCT_ORDER else len(PRODUCT_ORDER)
 
     # Scenario groups first (the first is shown), then the comparison and other layers.
-    order = [label for label in LABELS.values() if label in groups]
+    order = [label for label in SCENARIO_GROUPS if label in groups]
     order += [label for label in groups if label not in order]
     return {label: sorted(groups[label], key=rank) for label in order}
 
@@ -142,7 +138,7 @@ def _maplayer(name, spec, grid, qml) -> ET.Element:
     ET.SubElement(layer, "provider").text = "gdal"
     no_data = ET.SubElement(layer, "noData")
     ET.SubElement(no_data, "noDataList", bandNo="1", useSrcNoData="1")
-    if _product(name) == "nogo":
+    if spec.style_group == "nogo":
         qml = _nogo_over_speed(spec)
     style = ET.fromstring(qml.split("\n", 1)[1])  # drop the DOCTYPE line
     for child in style:  # the pipe (renderer) and the blend mode

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 import pystac
-from pystac.extensions.classification import Classification, ClassificationExtension
+from pystac.extensions.classification import Bitfield, Classification, ClassificationExtension
 from pystac.extensions.projection import ProjectionExtension
 from pystac.extensions.raster import DataType, NoDataStrings, RasterBand, RasterExtension, Statistics
 from rasterio.warp import transform_geom
@@ -95,6 +95,12 @@ def stac_item(doc: dict, grid, specs, value_ranges: dict, files=(), date: str | 
                 Classification.create(value=int(code), name=label,
                                       color_hint=_hex(colors[code]) if code in colors else None)
                 for code, label in sorted(spec.categories.items())]
+        if spec.bits:
+            ClassificationExtension.ext(asset, add_if_missing=True).bitfields = [
+                Bitfield.create(offset=value.bit_length() - 1, length=1, name=flag,
+                                classes=[Classification.create(value=0, name="inside"),
+                                         Classification.create(value=1, name="outside")])
+                for value, flag in spec.bits]
     for name in files:
         if name in OTHER_ASSETS:
             media, role, title = OTHER_ASSETS[name]

@@ -216,6 +216,27 @@ def test_bitmask_overviews_keep_masks_that_exist(tmp_path):
         assert set(np.unique(ds.read(1))) <= {1, 256}
 
 
+def test_bitmask_names_its_flags_in_a_tag_and_its_style(tmp_path):
+    bits = ((1, "depth"), (2, "density"), (4, "width"))
+    specs = {"out_of_range": ProductSpec("uint16", 65535, "ranges", "-", bitmask=True,
+                                         bits=bits)}
+    with OutputSet(tmp_path, GRID, specs, TAGS) as out:
+        for w in windows(GRID):
+            out.write("out_of_range", w, np.full((w.height, w.width), 5, np.uint16))
+    with rasterio.open(tmp_path / "out_of_range.tif") as ds:
+        assert json.loads(ds.tags(1)["BITS"]) == {"1": "depth", "2": "density", "4": "width"}
+    shader = ET.parse(tmp_path / "out_of_range.qml").getroot().find(
+        "pipe/rasterrenderer/rastershader/colorrampshader")
+    assert shader.get("colorRampType") == "DISCRETE"  # a class per highest flag, not a ramp
+    # Class i holds 2^i .. 2^(i+1) - 1: value 5 (depth and width) falls in width's class.
+    items = [(float(i.get("value")), i.get("label").split(" ")[0]) for i in shader.iter("item")]
+    assert items == [(0.0, "0:"), (1.0, "depth"), (3.0, "density"), (7.0, "width")]
+    with pytest.raises(ValueError, match="bitmask"):
+        ProductSpec("uint16", 65535, "x", "-", bits=bits)
+    with pytest.raises(ValueError, match="power of two"):
+        ProductSpec("uint16", 65535, "x", "-", bitmask=True, bits=((3, "two bits"),))
+
+
 def test_qgis_styles(written):
     palette = ET.parse(written / "nogo.qml").getroot().find("pipe/rasterrenderer")
     assert palette.get("type") == "paletted"
