@@ -267,7 +267,7 @@ def summary(ds: xr.Dataset) -> dict:
 
     from snowmap.engine.run import pixel_area_m2
     from snowmap.io.read import Grid
-    from snowmap.products import ChainComparison, ScenarioSummary, run_summary
+    from snowmap.products import RunSummary
     from snowmap.scenario import Uncertainty
 
     family = FAMILIES[ds.attrs["family"]]
@@ -284,20 +284,8 @@ def summary(ds: xr.Dataset) -> dict:
     wanted = {p.name for p in family.products_for(replace(uncertainty, samples=1), scenarios)}
     results = {(p, s): np.asarray(ds[output_name(p, s)].values)
                for p in wanted for s in (*scenarios, None) if output_name(p, s) in ds}
-    summaries = {}
-    for s in scenarios:
-        summaries[s] = ScenarioSummary(s, family.reasons, family.validity_bits)
-        summaries[s].add({p: block for (p, key), block in results.items() if key in (s, None)},
-                         area)
-    comparison = None
-    if {"nochains", "chains"} <= set(scenarios):
-        comparison = ChainComparison()
-        comparison.add({p: results[p, "nochains"] for p in ("speed", "nogo")},
-                       {p: results[p, "chains"] for p in ("speed", "nogo")}, area)
-    attrs = {k: v for k, v in ds.attrs.items() if not k.startswith("uncertainty_")}
-    doc = run_summary(summaries, attrs, comparison)
-    context = (scenarios, frozenset(p for p, _ in results), grid, uncertainty)
-    for consumer in run_consumers(RunContext(*context), figures=False):
-        consumer.add(window, results, area)
-        doc.update(consumer.document())
-    return doc
+    context = RunContext(scenarios, frozenset(p for p, _ in results), grid, uncertainty)
+    summary = RunSummary(family, scenarios, run_consumers(context, figures=False))
+    summary.add(window, results, area)
+    return summary.document({k: v for k, v in ds.attrs.items()
+                             if not k.startswith("uncertainty_")})

@@ -200,6 +200,39 @@ def run_summary(summaries: dict[str, ScenarioSummary], meta: dict,
     return doc
 
 
+class RunSummary:
+    """The summary of a run, window by window: a :class:`ScenarioSummary` per chain
+    scenario, the :class:`ChainComparison` when both are mapped, and the catalogue's
+    consumers (:func:`snowmap.catalogue.run_consumers`). ``snowmap run`` and
+    :func:`snowmap.api.summary` both build their ``summary.json`` document with it."""
+
+    def __init__(self, family, scenarios, consumers=()):
+        self.summaries = {s: ScenarioSummary(s, family.reasons, family.validity_bits)
+                          for s in scenarios}
+        self.comparison = (ChainComparison() if {"nochains", "chains"} <= set(scenarios)
+                           else None)
+        self.consumers = tuple(consumers)
+
+    def add(self, window, results: dict, pixel_area_m2) -> None:
+        """Add one window's results (by ``(product, scenario)``) with its pixel areas."""
+        from snowmap.engine.job import scenario_blocks
+
+        for s, summary in self.summaries.items():
+            summary.add(scenario_blocks(results, s), pixel_area_m2)
+        for consumer in self.consumers:
+            consumer.add(window, results, pixel_area_m2)
+        if self.comparison is not None:
+            self.comparison.add(scenario_blocks(results, "nochains"),
+                                scenario_blocks(results, "chains"), pixel_area_m2)
+
+    def document(self, meta: dict) -> dict:
+        """The ``summary.json`` document (:func:`run_summary` and each consumer's part)."""
+        doc = run_summary(self.summaries, meta, self.comparison)
+        for consumer in self.consumers:
+            doc.update(consumer.document())
+        return doc
+
+
 def _fmt(value, spec):
     return "-" if value is None else format(value, spec)
 

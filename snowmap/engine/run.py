@@ -27,7 +27,7 @@ from snowmap.families import resolve_model
 from snowmap.io.read import open_scene
 from snowmap.io.slope import pixel_size_m
 from snowmap.io.write import OutputSet
-from snowmap.products import ChainComparison, ScenarioSummary, format_summary, run_summary
+from snowmap.products import RunSummary, format_summary
 from snowmap.report import RUN_DOCUMENTS, write_run_documents
 from snowmap.scenario import Scenario, ScenarioError
 
@@ -69,12 +69,10 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                 **{f"input_{role}": Path(p).name for role, p in scene.paths.items()}}
         names = job.output_names()
         specs = job.specs()
-        summaries = {s: ScenarioSummary(s, family.reasons, family.validity_bits)
-                     for s in job.scenarios}
-        comparison = ChainComparison() if {"nochains", "chains"} <= set(job.scenarios) else None
         preview = Preview(scene.grid, job.scenarios)
         # The catalogue's other consumers of this run's products (e.g. the Monte Carlo's).
         consumers = run_consumers(job.context(scene.grid, scenario.uncertainty))
+        summary = RunSummary(family, job.scenarios, consumers)
         consumer_files = tuple(name for c in consumers for name in c.files)
         windows = list(scene.windows(scenario.block_size))
         compute_windows = engine(scenario.engine)
@@ -89,17 +87,12 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                 area = pixel_area_m2(scene.grid, window)
                 for key, name in names.items():
                     out.write(name, window, results[key])
+                summary.add(window, results, area)
                 for s in job.scenarios:
                     block = scenario_blocks(results, s)
-                    summaries[s].add(block, area)
                     if scenario.strict:
                         _refuse_invalid(block, window, scene)
                     preview.add(s, window, block)
-                for consumer in consumers:
-                    consumer.add(window, results, area)
-                if comparison is not None:
-                    comparison.add(scenario_blocks(results, "nochains"),
-                                   scenario_blocks(results, "chains"), area)
                 bar.update()
             out.rasters_written()  # the COGs are finished while the summary and figures are drawn
             meta = {"scenario": scenario.name, "vehicle": record.name,
@@ -110,9 +103,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                              "transform": list(scene.grid.transform)[:6]},
                     "inputs": dict(scene.paths), "slope": scenario.inputs.slope,
                     "engine": scenario.engine}
-            doc = run_summary(summaries, meta, comparison)
-            for consumer in consumers:
-                doc.update(consumer.document())
+            doc = summary.document(meta)
             out.write_json(SUMMARY_FILE, doc)
             plot_fig5(preview, out.staged_path(FIG5_FILE), _fig5_title(record, family, doc),
                       date=scenario.date, palette=scenario.palette,

@@ -2,8 +2,9 @@
 
 One layer group per chain scenario (``without chains``, ``with chains``), the chain
 comparison and the bands of the whole run in their own groups (each band's
-:attr:`~snowmap.io.write.ProductSpec.group`, from the catalogue); in each group the NOGO layer is on top, then the reason,
-the speed and the validity-range layers, then the rest. The project CRS is the map's.
+:attr:`~snowmap.io.write.ProductSpec.group`, from the catalogue); in each group the
+NOGO layer is on top, then the reason, the speed and the validity-range layers, then the
+rest. The project CRS is the map's.
 Each layer carries the style of its ``.qml`` file, embedded (QGIS reads a project's
 layer styles from the project, not from the ``.qml`` beside the file), except that in
 the project the GO class of the NOGO layer is transparent, so the NOGO layer on top of
