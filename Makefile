@@ -59,7 +59,8 @@ check-qgis:
 	@test -f $(RUN)/project.qgs || { echo "no $(RUN)/project.qgs: run 'make demo' first or give RUN=<run folder>"; exit 2; }
 	QT_QPA_PLATFORM=offscreen $(QGIS_PYTHON) snowmap/report/qgis_check.py $(RUN) --png $(OUT)/check-qgis.png
 
-## clean: outputs and caches (numba's cache=True misses edits in the functions a kernel calls)
+## clean: outputs, and numba caches beside the sources (older snowmap versions kept them there;
+## now they are in $SNOWMAP_CACHE_DIR/numba, a folder per version of the code: snowmap/jitcache.py)
 clean:
 	rm -rf $(OUT) .pytest_cache
 	find snowmap -name "*.nbi" -delete -o -name "*.nbc" -delete
