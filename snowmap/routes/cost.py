@@ -22,6 +22,7 @@ line / speed elsewhere.
 from __future__ import annotations
 
 import math
+import mmap
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -300,25 +301,69 @@ class MoveGraph(NamedTuple):
         return float(m.data[row][np.flatnonzero(m.indices[row] == q)[0]])
 
 
-def move_graph(scene: CostScene) -> MoveGraph:
+def _lazy_array(count: int, dtype) -> np.ndarray:
+    """An uninitialised array in an anonymous private mapping of its own.
+
+    Untouched pages cost neither time nor memory, so a buffer can be sized for the most
+    moves a grid can have (8 per pixel) and only the pages the moves fill are ever faulted
+    in. The pages are 4 KiB: numpy advises huge pages for its large arrays, and on a
+    virtual machine whose host takes back freed memory a huge page first touched costs
+    more than the same memory in small pages (2.7 s against 1.8 s of system time for
+    1.3 GB, measured on the benchmark machine).
+    """
+    dtype = np.dtype(dtype)
+    if not hasattr(mmap, "MAP_PRIVATE"):  # not a POSIX system: numpy's own allocation
+        return np.empty(count, dtype)
+    memory = mmap.mmap(-1, max(count * dtype.itemsize, 1),
+                       flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    return np.frombuffer(memory, dtype, count)
+
+
+class GraphBuffers:
+    """The CSR arrays of a move graph, kept to build the next graph into.
+
+    The chain scenarios of a run are graphs of the same grid: building the second into
+    the first one's memory needs no fresh pages, which cost more than the fill pass
+    itself when the kernel has to supply them (BENCHMARKS.md figure 6). A graph built
+    into the buffers is overwritten by the next one.
+    """
+
+    def __init__(self):
+        self._pixels = -1
+        self._arrays = None
+
+    def take(self, pixels: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(indptr, indices, hours) for a grid of ``pixels``: row pointers, and room for
+        8 moves per pixel."""
+        if pixels > self._pixels:
+            self._arrays = (_lazy_array(pixels + 1, np.int32),
+                            _lazy_array(8 * pixels, np.int32),
+                            _lazy_array(8 * pixels, np.float64))
+            self._pixels = pixels
+        indptr, indices, hours = self._arrays
+        return indptr[:pixels + 1], indices, hours
+
+
+def move_graph(scene: CostScene, buffers: GraphBuffers | None = None) -> MoveGraph:
     """The directed graph of every move's travel time [h] (see the module notes).
 
     Built straight into scipy's CSR arrays, each pixel's moves in :data:`MOVES` order:
     a count pass (the moves between passable pixels), the row pointers, a fill pass.
     No move of an impassable pixel is stored, so the graph holds 12 bytes (float64 time,
-    int32 target) per possible move and 4 per pixel.
+    int32 target) per possible move and 4 per pixel. With ``buffers`` the arrays are
+    those of the previous graph built into them (which this one overwrites).
     """
     h, w = scene.shape
     n = h * w
     if 8 * n >= 2 ** 31:
         raise ValueError(f"a {h} x {w} grid has too many moves for scipy's int32 graph indices")
+    indptr, indices, hours = (buffers or GraphBuffers()).take(n)
     speed = np.ascontiguousarray(scene.speed_kmh, np.float32)
     has_z = scene.elevation_m is not None
     z = np.ascontiguousarray(scene.elevation_m if has_z else np.zeros((1, 1)), np.float32)
     go = np.empty((h + 2, w + 2), np.uint8)
     _passable_padded(speed, go)
     mask = np.empty(n, np.uint8)
-    indptr = np.empty(n + 1, np.int32)
     indptr[0] = 0
     _count_moves(go, mask, indptr)
     del go
@@ -339,8 +384,7 @@ def move_graph(scene: CostScene) -> MoveGraph:
         drive = np.zeros(3)
     dx = np.ascontiguousarray(np.broadcast_to(np.asarray(scene.dx_m, np.float64).ravel(), (h,)))
     dy = np.ascontiguousarray(np.broadcast_to(np.asarray(scene.dy_m, np.float64).ravel(), (h,)))
-    indices = np.empty(nnz, np.int32)
-    hours = np.empty(nnz, np.float64)
+    indices, hours = indices[:nnz], hours[:nnz]
     _fill_moves(speed, z, has_z, level, sin_slope, directional, drive, dx, dy, MOVES, MOVE_PAIRS,
                 mask, PREFIX, indptr, indices, hours)
     del level, sin_slope, mask

@@ -38,7 +38,14 @@ from snowmap.io.read import Grid
 from snowmap.io.slope import pixel_size_m, slope_horn
 from snowmap.io.write import OutputSet, ProductSpec
 from snowmap.report import write_route_report
-from snowmap.routes.cost import ISOTROPIC, OCTILE_ERROR, CostScene, Drive, move_graph
+from snowmap.routes.cost import (
+    ISOTROPIC,
+    OCTILE_ERROR,
+    CostScene,
+    Drive,
+    GraphBuffers,
+    move_graph,
+)
 from snowmap.routes.export import feature_collection, isochrone_features, route_feature, write_gpx
 from snowmap.routes.search import (
     NoRoute,
@@ -252,11 +259,12 @@ def route_run(run_dir, request: RouteSpec, out_dir=None, overwrite: bool = False
             "route_to": f"{points[-1].xy}", "snowmap_version": __version__}
     results, hours_maps, lines, pixels_of = {}, {}, {}, {}
     valid = np.isfinite(maps.speed_kmh[maps.scenarios[0]])
+    buffers = GraphBuffers()  # every scenario's graph in the same memory
     with OutputSet(out_dir, maps.grid, specs, tags, overwrite=overwrite, json_files=json_files,
                    extra_files=extra_files, compress=compress) as out:
         for s in maps.scenarios:
             results[s], hours_maps[s], pixels_of[s] = _route_scenario(maps, s, points, valid,
-                                                                      request.corridor_km)
+                                                                      request.corridor_km, buffers)
             out.write(output_name("traveltime", s), Window(0, 0, w, maps.grid.height), hours_maps[s])
         # One set of levels for every scenario, so that their isochrones compare.
         levels = request.isochrones or nice_levels(max(hours_maps.values(), key=_longest))
@@ -331,7 +339,7 @@ def _window_doc(window) -> dict:
             "width": cols.stop - cols.start}
 
 
-def _route_scenario(maps: RunMaps, s: str, points, valid, corridor_km):
+def _route_scenario(maps: RunMaps, s: str, points, valid, corridor_km, buffers):
     """(result properties, travel-time raster [h], route pixels or None) of one scenario.
 
     Within a corridor of ``corridor_km``, a route that runs along the corridor's edge may
@@ -346,7 +354,7 @@ def _route_scenario(maps: RunMaps, s: str, points, valid, corridor_km):
     km = corridor_km
     while True:
         window = corridor(maps, points, km)
-        result, hours, pixels = _search_window(maps, s, points, window, valid, km)
+        result, hours, pixels = _search_window(maps, s, points, window, valid, km, buffers)
         if corridor_km is not None:
             result["corridor_km"] = km
             result["corridor_window"] = _window_doc(window)
@@ -357,14 +365,15 @@ def _route_scenario(maps: RunMaps, s: str, points, valid, corridor_km):
         km *= 2
 
 
-def _search_window(maps: RunMaps, s: str, points, window, valid, corridor_km):
-    """:func:`_route_scenario` searched within ``window`` (rows, cols)."""
+def _search_window(maps: RunMaps, s: str, points, window, valid, corridor_km, buffers):
+    """:func:`_route_scenario` searched within ``window`` (rows, cols); the graph is built
+    into ``buffers`` (:class:`~snowmap.routes.cost.GraphBuffers`)."""
     h, w = maps.grid.height, maps.grid.width
     rows, cols = window
     scene = maps.cost_scene(s, rows, cols)
     wl = scene.shape[1]
     local = [(p.row - rows.start) * wl + (p.col - cols.start) for p in points]
-    graph = move_graph(scene)
+    graph = move_graph(scene, buffers)
     first = travel_time_h(graph, local[0])
     hours = hours_raster(first[0], scene.shape)
     if scene.shape != (h, w):  # a corridor: nodata outside it
