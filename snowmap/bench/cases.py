@@ -681,23 +681,27 @@ def route_travel_time(work: Path) -> Section:
         per_px = max(r.peak_rss_bytes for r, _ in runs[side].values()) / (side * side)
     ratios = {side: r["snowmap"][1]["seconds"] / r["bare"][1]["seconds"] for side, r in runs.items()}
     cpu_ratios = {side: r["snowmap"][1]["cpu_s"] / r["bare"][1]["cpu_s"] for side, r in runs.items()}
-    worst = max(ratios.values())
-    verdict = "met" if worst <= ROUTE_GOAL else f"missed: {worst:.2f}x the bare search, goal {ROUTE_GOAL}x"
-    verdict += f" (CPU time: {max(cpu_ratios.values()):.2f}x)"
+    worst, worst_cpu = max(ratios.values()), max(cpu_ratios.values())
+    verdict = ("met" if max(worst, worst_cpu) <= ROUTE_GOAL
+               else f"missed: {worst:.2f}x the bare search, goal {ROUTE_GOAL}x")
+    verdict += f" (CPU time: {worst_cpu:.2f}x)"
     if skipped:
         verdict += "; " + ", ".join(f"{s}^2 not run (needs ~{n / GIB:.1f} GiB, {a / GIB:.1f} GiB available)"
                                     for s, (n, a) in skipped.items())
     lines = [
-        "Least travel time from one pixel to every pixel of a synthetic map-like scene (the DEM "
-        "of `snowmap/bench/scenes.py` and its Horn slope; a resistance growing with snow load and "
-        "grade; the HEMTT's power-limited speed; NOGO where the snow is deep or the resistance "
-        "high), then the route to the far end of the largest GO region, each size and method in "
-        "a process of its own (`snowmap/bench/route_child.py`). `snowmap` times what "
-        "`snowmap route` does per chain scenario once the rasters are read: the direction-"
+        "Least travel time from one pixel to every pixel of two synthetic map-like scenes, "
+        "without and with chains (the DEM of `snowmap/bench/scenes.py` and its Horn slope; a "
+        "resistance growing with snow load and grade, plus 0.012 W with chains; the HEMTT's "
+        "power-limited speed; NOGO where the snow is deep or the resistance above 0.6 W, 0.7 W "
+        "with chains, so chains add GO pixels), then the route to the far end of the largest GO "
+        "region; each size and method in a process of its own (`snowmap/bench/route_child.py`) "
+        "that does both chain scenarios one after the other, the times summed. `snowmap` times "
+        "what `snowmap route` does once the rasters are read: per scenario the direction-"
         "dependent move graph (`snowmap.routes.cost.move_graph`: 8 moves per pixel, each costing "
-        "its ground length over the speed along its own grade), scipy's Dijkstra from the start "
-        "with predecessors, the route's trace and statistics, and the float32 travel-time raster. "
-        "`bare` is the library call alone on the same graph (built untimed): "
+        "its ground length over the speed along its own grade; both scenarios' graphs built into "
+        "the same `GraphBuffers`), scipy's Dijkstra from the start with predecessors, the "
+        "route's trace and statistics, and the float32 travel-time raster. "
+        "`bare` is the library call alone on each scenario's graph (built untimed): "
         "`scipy.sparse.csgraph.dijkstra(graph, directed=True, indices=start, "
         "return_predecessors=True)`, which includes its input check, its distance and predecessor "
         "arrays and the search (single-threaded; the graph build runs on every core). "
@@ -705,9 +709,9 @@ def route_travel_time(work: Path) -> Section:
         "the problem `MCP_Geometric` (scikit-image's search on the isotropic cost array, "
         "`find_costs` from the same start) solves: it cannot take direction-dependent costs.",
         "",
-        "| scene | method | time [s] | vs bare | CPU [s] | CPU vs bare | peak RSS [MiB] | bytes/px "
-        "| route time [h] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scene | method (both chain scenarios) | time [s] | vs bare | CPU [s] | CPU vs bare "
+        "| system [s] | peak RSS [MiB] | bytes/px | route time [h], without / with chains |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for side, r in runs.items():
         bare = r["bare"][1]["seconds"]
@@ -716,37 +720,45 @@ def route_travel_time(work: Path) -> Section:
                             ("isotropic", "snowmap isotropic (graph + search)"),
                             ("mcp", "`skimage.graph.MCP_Geometric`, isotropic")):
             child, result = r[mode]
+            times = " / ".join(f"{s['time_h']:.3f}" for s in result["scenarios"])
             lines.append(f"| {side} x {side} | {label} | {result['seconds']:.2f} | "
                          f"{result['seconds'] / bare:.2f}x | {result['cpu_s']:.2f} | "
                          f"{result['cpu_s'] / r['bare'][1]['cpu_s']:.2f}x | "
-                         f"{child.peak_rss_bytes / 2**20:.0f} | "
-                         f"{child.peak_rss_bytes / side / side:.0f} | {result['time_h']:.3f} |")
+                         f"{result['sys_s']:.2f} | {child.peak_rss_bytes / 2**20:.0f} | "
+                         f"{child.peak_rss_bytes / side / side:.0f} | {times} |")
     lines.append("")
     for side, r in runs.items():
-        s = r["snowmap"][1]
-        lines.append(f"{side}^2 breakdown of `snowmap`: graph {s['graph_s']:.2f} s, search "
-                     f"{s['search_s']:.2f} s, route {s['route_s']:.2f} s, raster {s['raster_s']:.2f} s; "
-                     f"{s['reached']:.0%} of the pixels reached; the graph holds "
-                     f"{s['graph_bytes'] / side / side:.0f} B/px and took {s['graph_cpu_s']:.2f} s "
-                     f"of CPU time (all threads: user {s['graph_user_s']:.2f} s, system "
-                     f"{s['graph_sys_s']:.2f} s). `isotropic`: graph "
-                     f"{r['isotropic'][1]['graph_s']:.2f} s of {r['isotropic'][1]['seconds']:.2f} s, "
-                     f"{r['isotropic'][1]['seconds'] / r['mcp'][1]['seconds']:.2f}x `MCP_Geometric`.")
+        for name, s in zip(("without chains", "with chains"), r["snowmap"][1]["scenarios"]):
+            lines.append(f"{side}^2 `snowmap` {name}: graph {s['graph_s']:.2f} s, search "
+                         f"{s['search_s']:.2f} s, route {s['route_s']:.2f} s, raster "
+                         f"{s['raster_s']:.2f} s; {s['reached']:.0%} of the pixels reached; "
+                         f"the graph holds {s['graph_bytes'] / side / side:.0f} B/px and took "
+                         f"{s['graph_cpu_s']:.2f} s of CPU time (all threads: user "
+                         f"{s['graph_user_s']:.2f} s, system {s['graph_sys_s']:.2f} s), the "
+                         f"search {s['search_cpu_s']:.2f} s.")
+        iso = r["isotropic"][1]
+        lines.append(f"{side}^2 `isotropic`: graphs {sum(s['graph_s'] for s in iso['scenarios']):.2f} s "
+                     f"of {iso['seconds']:.2f} s, {iso['seconds'] / r['mcp'][1]['seconds']:.2f}x "
+                     "`MCP_Geometric`.")
     lines += [
         "",
-        "What `snowmap` adds to the bare call is the graph build (the route and the raster are "
-        "small): a count pass, the row pointers and a fill pass written straight into scipy's CSR "
-        "arrays, on every core. Its system time is the kernel supplying the graph's fresh memory "
-        "pages (the kernels make no system calls); the bare call pays the same for its own arrays. "
+        "What `snowmap` adds to the bare calls is the graph builds (the routes and the rasters "
+        "are small): a count pass, the row pointers and a fill pass written straight into scipy's "
+        "CSR arrays, on every core. The second scenario's graph is built into the first one's "
+        "memory (`GraphBuffers`): fresh memory pages are what cost most here, because this "
+        "machine is a virtual machine whose host takes back memory freed for a few seconds "
+        "(free page reporting), and the first touch of such a page costs about 1.4-2 s of system "
+        "time per GB in small pages, more in huge ones (measured), against some 0.3 s per GB once "
+        "the guest has it. The first graph pays that for its 12 bytes per move; the bare call pays "
+        "it only for its own arrays (distances, predecessors, its heap). "
         "The wall-time ratios depend on how much of the two cores the other processes left to the "
         "parallel graph build against the single-threaded search; the CPU-time ratios less so.",
         "",
-        "Peak RSS is the whole process: the scene's four float32 rasters (16 B/px), the graph "
-        "(12 B per possible move, float64 time and int32 target, and a 4 B row pointer per pixel; "
-        "the moves of NOGO and nodata pixels are not stored; scipy's Dijkstra takes float64 "
-        "weights and int32 indices only, anything else it copies), Dijkstra's own arrays "
-        "(distances, predecessors and a Fibonacci heap node per pixel) and the travel-time raster. "
-        "A few GiB hold about "
+        "Peak RSS is the whole process: the two scenes' float32 rasters (speed and resistance "
+        "each, a shared DEM and slope: 24 B/px), the graph (12 B per possible move, float64 time "
+        "and int32 target, and a 4 B row pointer per pixel; the moves of NOGO and nodata pixels "
+        "are not stored; scipy's Dijkstra takes float64 weights and int32 indices only, anything "
+        "else it copies), Dijkstra's own arrays and the travel-time rasters. A few GiB hold about "
         f"{(3 * GIB / per_px / 1e6) if per_px else float('nan'):.0f} Mpx (3 GiB at the bytes/px "
         "measured above). Larger regions: `snowmap route --corridor-km KM` searches only the "
         "bounding box of the points with a margin of KM (graph, search and memory scale with the "
