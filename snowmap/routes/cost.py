@@ -294,12 +294,6 @@ class MoveGraph(NamedTuple):
     shape: tuple[int, int]
     cost_model: str
 
-    def move_hours(self, p: int, q: int) -> float:
-        """Travel time [h] of the move from pixel p to pixel q (flat indices)."""
-        m = self.matrix
-        row = slice(m.indptr[p], m.indptr[p + 1])
-        return float(m.data[row][np.flatnonzero(m.indices[row] == q)[0]])
-
 
 def _lazy_array(count: int, dtype) -> np.ndarray:
     """An uninitialised array in an anonymous private mapping of its own.

@@ -15,10 +15,12 @@ not one per move).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.ndimage
+from numba import njit, prange
 from scipy.sparse.csgraph import dijkstra
 
 from snowmap.routes.cost import MoveGraph, move_length_m
@@ -43,9 +45,18 @@ def travel_time_h(graph: MoveGraph, start: int) -> tuple[np.ndarray, np.ndarray]
 def hours_raster(hours: np.ndarray, shape) -> np.ndarray:
     """The travel times of :func:`travel_time_h` as a float32 raster of ``shape``, NaN
     (the COG's nodata) where unreachable."""
-    raster = hours.reshape(shape).astype(np.float32)
-    np.copyto(raster, np.nan, where=np.isinf(raster))
-    return raster
+    raster = np.empty(hours.size, np.float32)
+    _float32_nan_for_inf(hours, raster)
+    return raster.reshape(shape)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _float32_nan_for_inf(hours, out):
+    """``out`` = ``hours`` rounded to float32, NaN where that is infinite: one pass on every
+    core, not a cast, a mask and a copy."""
+    for p in prange(hours.size):
+        v = np.float32(hours[p])
+        out[p] = np.float32(np.nan) if math.isinf(v) else v
 
 
 def trace(predecessors: np.ndarray, start: int, end: int) -> np.ndarray:
@@ -114,16 +125,28 @@ def move_costs(graph: MoveGraph, path: np.ndarray, elevation_m, dx_m, dy_m):
     """Ground length [m] and time [h] of each move of ``path``."""
     h, w = graph.shape
     has_z = elevation_m is not None
-    z = np.asarray(elevation_m if has_z else np.zeros((1, 1)), np.float32)
-    dx = np.broadcast_to(np.asarray(dx_m, np.float64).ravel(), (h,))
-    dy = np.broadcast_to(np.asarray(dy_m, np.float64).ravel(), (h,))
+    z = np.ascontiguousarray(elevation_m if has_z else np.zeros((1, 1)), np.float32)
+    dx = np.ascontiguousarray(np.broadcast_to(np.asarray(dx_m, np.float64).ravel(), (h,)))
+    dy = np.ascontiguousarray(np.broadcast_to(np.asarray(dy_m, np.float64).ravel(), (h,)))
     lengths = np.empty(max(path.size - 1, 0))
     hours = np.empty_like(lengths)
-    for k, (a, b) in enumerate(zip(path[:-1], path[1:])):
-        (i, j), (i2, j2) = divmod(int(a), w), divmod(int(b), w)
-        lengths[k] = move_length_m(i, j, i2, j2, dx, dy, z, has_z)[0]
-        hours[k] = graph.move_hours(int(a), int(b))
+    m = graph.matrix
+    _path_moves(np.ascontiguousarray(path, np.int64), w, dx, dy, z, has_z, m.indptr, m.indices,
+                m.data, lengths, hours)
     return lengths, hours
+
+
+@njit(cache=True, nogil=True)
+def _path_moves(path, w, dx, dy, z, has_z, indptr, indices, data, lengths, hours):
+    """:func:`move_costs` per move: :func:`move_length_m` and the graph's time of the move."""
+    for k in range(path.size - 1):
+        a, b = path[k], path[k + 1]
+        lengths[k] = move_length_m(a // w, a % w, b // w, b % w, dx, dy, z, has_z)[0]
+        hours[k] = math.nan
+        for e in range(indptr[a], indptr[a + 1]):
+            if indices[e] == b:
+                hours[k] = data[e]
+                break
 
 
 def no_route_reason(valid: np.ndarray, start: int, end: int) -> str:
