@@ -180,12 +180,6 @@ def _level_resistance(resistance, slope, weight_n, level, sin_slope):
             sin_slope[i, j] = grade / weight_n
 
 
-# PREFIX[m, k]: how many of the moves before slot k the move mask m holds (the place of
-# move k in its pixel's row of the graph).
-PREFIX = np.array([[bin(m & ((1 << k) - 1)).count("1") for k in range(len(MOVES))]
-                   for m in range(1 << len(MOVES))], np.int32)
-
-
 @njit(cache=True, nogil=True, parallel=True)
 def _passable_padded(speed_kmh, go):
     """``go[1:-1, 1:-1]`` = 1 where the speed is finite and > 0 (:attr:`CostScene.passable`),
@@ -225,23 +219,62 @@ def _count_moves(go, mask, indptr):
             indptr[i * w + j + 1] = (n + west + east + s + nw + ne + sw + se) * c
 
 
+# PREFIX[m, k]: how many of the moves before slot k the move mask m holds (the place of
+# move k in its pixel's row of the graph).
+PREFIX = np.array([[bin(m & ((1 << k) - 1)).count("1") for k in range(len(MOVES))]
+                   for m in range(1 << len(MOVES))], np.int32)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _pair_times(zp, zq, has_z, lp, lq, sp, sq, vp, vq, directional, drive3, flat2, fwd, back):
+    """The times [h] of the moves p -> q (``fwd``) and q -> p (``back``) of one pair
+    direction along a row: element t of each array is pixel p or q of move t.
+
+    A move's length is :func:`move_length_m`'s with the per-row terms taken out (the same
+    bits); its pace at each end is :func:`pace_along_grade_s_per_m` on the move's grade
+    clipped to the pixel's steepest slope (no speed below the map's), or the map's speed
+    (isotropic). One loop without stores to the graph, which the compiler vectorises:
+    the times of every pair of a row, passable or not, then a copy of the ones the graph
+    holds took about 0.8x the CPU time of timing only the graph's moves (measured at 2048^2).
+    """
+    for t in range(fwd.size):
+        dz = 0.0
+        if has_z:
+            dz = np.float64(zq[t] - zp[t])
+            dz = 0.0 if math.isnan(dz) else dz  # a DEM hole inside the mapped area: level
+        length = math.sqrt(flat2 + dz * dz)
+        g = dz / length
+        if directional:
+            sa, sb = np.float64(sp[t]), np.float64(sq[t])
+            la, lb = np.float64(lp[t]), np.float64(lq[t])
+            forward = (pace_along_grade_s_per_m(la, min(max(g, -sa), sa), *drive3)
+                       + pace_along_grade_s_per_m(lb, min(max(g, -sb), sb), *drive3))
+            reverse = (pace_along_grade_s_per_m(lb, min(max(-g, -sb), sb), *drive3)
+                       + pace_along_grade_s_per_m(la, min(max(-g, -sa), sa), *drive3))
+        else:
+            pa, pb = KMH_PER_MS / vp[t], KMH_PER_MS / vq[t]
+            forward = pa + pb
+            reverse = pb + pa
+        fwd[t] = 0.5 * length * forward / SECONDS_PER_HOUR
+        back[t] = 0.5 * length * reverse / SECONDS_PER_HOUR
+
+
 @njit(cache=True, nogil=True, parallel=True, error_model='numpy')
 def _fill_moves(speed_kmh, z, has_z, level, sin_slope, directional, drive, dx_rows, dy_rows,
                 moves, pairs, mask, prefix, indptr, indices, hours):
     """Each move's target and time [h] into the CSR arrays ``indices`` and ``hours``.
 
-    A move's length is :func:`move_length_m`'s, with the per-row terms taken out of the
-    loop (1.25x faster than calling it, the same bits); its pace at each end is
-    :func:`pace_along_grade_s_per_m` on the move's grade clipped to the pixel's steepest
-    slope (no speed below the map's), or the map's speed (isotropic).
+    Each forward move p -> q (E, S, SW, SE) is timed with its reverse q -> p: one length
+    and rise for both (1.3x faster than each move on its own, measured at 2048^2), a row
+    at a time (:func:`_pair_times`). Row i writes the forward moves of row i and the
+    reverse ones of rows i and i + 1, no place another row writes.
     """
     h, w = speed_kmh.shape
     drive3 = (drive[0], drive[1], drive[2])  # W, 1 / (eta P), 1 / v_max
+    none = speed_kmh[0, :0]  # for the rasters a scene does not have
     for i in prange(h):
-        # Each forward move p -> q (E, S, SW, SE) with its reverse q -> p: one length and
-        # rise for both (1.3x faster than each move on its own, measured at 2048^2). Row i
-        # writes the forward moves of row i and the reverse ones of rows i and i + 1, no
-        # place another row writes.
+        fwd = np.empty(w)
+        back = np.empty(w)
         for f in range(pairs.shape[0]):
             k, r = pairs[f, 0], pairs[f, 1]
             di, dj = moves[k, 0], moves[k, 1]
@@ -250,41 +283,26 @@ def _fill_moves(speed_kmh, z, has_z, level, sin_slope, directional, drive, dx_ro
                 continue
             dx = 0.5 * (dx_rows[i] + dx_rows[i2]) * abs(dj)
             dy = 0.5 * (dy_rows[i] + dy_rows[i2]) * abs(di)
-            flat2 = dx * dx + dy * dy
+            j0, j1 = max(0, -dj), min(w, w - dj)
+            p, q = slice(j0, j1), slice(j0 + dj, j1 + dj)
+            zp, zq = (z[i, p], z[i2, q]) if has_z else (none, none)
+            lp, lq = (level[i, p], level[i2, q]) if directional else (none, none)
+            sp, sq = (sin_slope[i, p], sin_slope[i2, q]) if directional else (none, none)
+            _pair_times(zp, zq, has_z, lp, lq, sp, sq, speed_kmh[i, p], speed_kmh[i2, q],
+                        directional, drive3, dx * dx + dy * dy, fwd[p], back[p])
             bit = np.uint8(1 << k)
-            for j in range(max(0, -dj), min(w, w - dj)):
-                p = i * w + j
-                mp = mask[p]
+            for j in range(j0, j1):
+                a = i * w + j
+                mp = mask[a]
                 if not mp & bit:
                     continue
-                j2 = j + dj
-                q = p + di * w + dj
-                dz = 0.0
-                if has_z:
-                    dz = np.float64(z[i2, j2] - z[i, j])
-                    if math.isnan(dz):
-                        dz = 0.0  # a DEM hole inside the mapped area: take the move as level
-                length = math.sqrt(flat2 + dz * dz)
-                g = dz / length
-                if directional:
-                    # No move is steeper than the steepest slope: clipping keeps every
-                    # speed >= the map's.
-                    sa, sb = np.float64(sin_slope[i, j]), np.float64(sin_slope[i2, j2])
-                    la, lb = np.float64(level[i, j]), np.float64(level[i2, j2])
-                    forward = (pace_along_grade_s_per_m(la, min(max(g, -sa), sa), *drive3)
-                               + pace_along_grade_s_per_m(lb, min(max(g, -sb), sb), *drive3))
-                    back = (pace_along_grade_s_per_m(lb, min(max(-g, -sb), sb), *drive3)
-                            + pace_along_grade_s_per_m(la, min(max(-g, -sa), sa), *drive3))
-                else:
-                    pa, pb = KMH_PER_MS / speed_kmh[i, j], KMH_PER_MS / speed_kmh[i2, j2]
-                    forward = pa + pb
-                    back = pb + pa
-                a = indptr[p] + prefix[mp, k]
-                indices[a] = q
-                hours[a] = 0.5 * length * forward / SECONDS_PER_HOUR
-                b = indptr[q] + prefix[mask[q], r]
-                indices[b] = p
-                hours[b] = 0.5 * length * back / SECONDS_PER_HOUR
+                b = a + di * w + dj
+                slot = indptr[a] + prefix[mp, k]
+                indices[slot] = b
+                hours[slot] = fwd[j]
+                slot = indptr[b] + prefix[mask[b], r]
+                indices[slot] = a
+                hours[slot] = back[j]
 
 
 class MoveGraph(NamedTuple):
