@@ -747,10 +747,11 @@ def route_travel_time(work: Path) -> Section:
         "CSR arrays, on every core. The second scenario's graph is built into the first one's "
         "memory (`GraphBuffers`): fresh memory pages are what cost most here, because this "
         "machine is a virtual machine whose host takes back memory freed for a few seconds "
-        "(free page reporting), and the first touch of such a page costs about 1.4-2 s of system "
-        "time per GB in small pages, more in huge ones (measured), against some 0.3 s per GB once "
-        "the guest has it. The first graph pays that for its 12 bytes per move; the bare call pays "
-        "it only for its own arrays (distances, predecessors, its heap). "
+        "(free page reporting), and the first touch of such a page costs about 1.4-1.6 s of system "
+        "time per GB in 4 KiB pages, 2.0-2.4 s in huge pages (measured; the graph's buffers use "
+        "4 KiB pages), against some 0.3 s per GB once the guest has it. The first graph pays that "
+        "for its 12 bytes per move; the bare call pays it only for its own arrays (distances, "
+        "predecessors, its heap). "
         "The wall-time ratios depend on how much of the two cores the other processes left to the "
         "parallel graph build against the single-threaded search; the CPU-time ratios less so.",
         "",
@@ -762,7 +763,8 @@ def route_travel_time(work: Path) -> Section:
         f"{(3 * GIB / per_px / 1e6) if per_px else float('nan'):.0f} Mpx (3 GiB at the bytes/px "
         "measured above). Larger regions: `snowmap route --corridor-km KM` searches only the "
         "bounding box of the points with a margin of KM (graph, search and memory scale with the "
-        "corridor, not the map), or route on maps coarsened 2x (4x fewer pixels).",
+        "corridor, not the map), or route a run made on inputs resampled to twice the pixel size "
+        "(`gdalwarp -tr`: a quarter of the pixels and of the memory).",
     ]
     measured = ", ".join(f"{side}^2: {ratios[side]:.2f}x bare ({cpu_ratios[side]:.2f}x CPU), "
                          f"{runs[side]['snowmap'][0].peak_rss_bytes / GIB:.1f} GiB"
