@@ -736,6 +736,13 @@ def route_travel_time(work: Path) -> Section:
                          f"{s['graph_cpu_s']:.2f} s of CPU time (all threads: user "
                          f"{s['graph_user_s']:.2f} s, system {s['graph_sys_s']:.2f} s), the "
                          f"search {s['search_cpu_s']:.2f} s.")
+        own = r["snowmap"][1]
+        calls = [sum(x[key] for x in own["scenarios"]) for key in ("search_s", "search_cpu_s")]
+        lines.append(f"{side}^2 `snowmap` against its own library calls (the same `dijkstra` call "
+                     "on the same graphs in the same process, so that a busy spell of the machine "
+                     f"hits both alike): {own['seconds']:.2f} s for {calls[0]:.2f} s in the calls, "
+                     f"{own['seconds'] / calls[0]:.2f}x; CPU time {own['cpu_s']:.2f} s for "
+                     f"{calls[1]:.2f} s, {own['cpu_s'] / calls[1]:.2f}x.")
         iso = r["isotropic"][1]
         lines.append(f"{side}^2 `isotropic`: graphs {sum(s['graph_s'] for s in iso['scenarios']):.2f} s "
                      f"of {iso['seconds']:.2f} s, {iso['seconds'] / r['mcp'][1]['seconds']:.2f}x "

@@ -99,8 +99,12 @@ def _clock() -> np.ndarray:
 def main(mode: str, side: int, out: Path) -> int:
     pair = scenes_pair(side)
     start, end = endpoints(pair[0])
-    # Load the numba kernels from their cache (or compile them) before any clock starts.
-    move_graph(scenes_pair(16)[0])
+    # Load the numba kernels from their cache (or compile them) before any clock starts:
+    # the first use is figure 8's subject, not this one's.
+    tiny = scenes_pair(16)[0]
+    graph = move_graph(tiny)
+    hours_raster(travel_time_h(graph, 0)[0], tiny.shape)
+    route_through(graph, [0, 0], tiny.elevation_m, tiny.dx_m, tiny.dy_m)
     result = {"mode": mode, "side": side, "scenarios": []}
     total = np.zeros(4)
     if mode == "snowmap":
