@@ -35,6 +35,8 @@ LOAD_TOLERANCE = 1e-10
 # Half-width of the first bracket of an entry-angle solve from a guess [rad] (the rover
 # table's interpolated sinkages); each widening quadruples it.
 WARM_BRACKET_RAD = 2e-3
+# The wheel_forces tuple of an end of a bracket that was never integrated.
+_NO_FORCES = (math.nan, math.nan, math.nan, math.nan, math.nan)
 
 
 class WheelResult(NamedTuple):
@@ -115,15 +117,20 @@ def wheel_forces(theta1_rad, slip, radius_m, width_m, snow):
 
 @njit(cache=True, nogil=True)
 def _load_residual(theta1_rad, load_n, slip, radius_m, width_m, snow):
-    return wheel_forces(theta1_rad, slip, radius_m, width_m, snow)[0] - load_n
+    """(W(theta_1) - load [N], the :func:`wheel_forces` tuple at theta_1): the solve keeps
+    the tuple of its root, so that :func:`rigid_wheel` need not integrate the rim again."""
+    forces = wheel_forces(theta1_rad, slip, radius_m, width_m, snow)
+    return forces[0] - load_n, forces
 
 
 @njit(cache=True, nogil=True)
-def _brent(a, b, fa, fb, load_n, slip, radius_m, width_m, snow):
-    """Brent's bracketing root finder on the load residual; fa < 0 < fb (or the reverse)."""
+def _brent(a, b, fa, fb, forces_a, forces_b, load_n, slip, radius_m, width_m, snow):
+    """Brent's bracketing root finder on the load residual; fa < 0 < fb (or the reverse).
+    Returns the root and the :func:`wheel_forces` tuple there (``forces_a``, ``forces_b``:
+    those of the ends, NaN where never evaluated)."""
     tol_f = LOAD_TOLERANCE * load_n
     if abs(fa) < abs(fb):
-        a, b, fa, fb = b, a, fb, fa
+        a, b, fa, fb, forces_a, forces_b = b, a, fb, fa, forces_b, forces_a
     c, fc = a, fa
     d = b - a
     bisected = True
@@ -143,15 +150,17 @@ def _brent(a, b, fa, fb, load_n, slip, radius_m, width_m, snow):
             bisected = True
         else:
             bisected = False
-        fs = _load_residual(s, load_n, slip, radius_m, width_m, snow)
+        fs, forces_s = _load_residual(s, load_n, slip, radius_m, width_m, snow)
         d, c, fc = c, b, fb
         if fa * fs < 0.0:
-            b, fb = s, fs
+            b, fb, forces_b = s, fs, forces_s
         else:
-            a, fa = s, fs
+            a, fa, forces_a = s, fs, forces_s
         if abs(fa) < abs(fb):
-            a, b, fa, fb = b, a, fb, fa
-    return b
+            a, b, fa, fb, forces_a, forces_b = b, a, fb, fa, forces_b, forces_a
+    if not forces_b[0] == forces_b[0]:  # an end that was never evaluated (NaN)
+        forces_b = wheel_forces(b, slip, radius_m, width_m, snow)
+    return b, forces_b
 
 
 @njit(cache=True, nogil=True)
@@ -161,19 +170,27 @@ def _bracket_around(guess, theta_max, load_n, slip, radius_m, width_m, snow):
     step = WARM_BRACKET_RAD
     lo = max(guess - step, 0.0)
     hi = min(guess + step, theta_max)
-    f_lo = _load_residual(lo, load_n, slip, radius_m, width_m, snow) if lo > 0.0 else -load_n
-    f_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
+    f_lo, forces_lo = _residual_above_zero(lo, load_n, slip, radius_m, width_m, snow)
+    f_hi, forces_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
     while f_lo > 0.0:
-        hi, f_hi = lo, f_lo
+        hi, f_hi, forces_hi = lo, f_lo, forces_lo
         step *= 4.0
         lo = max(guess - step, 0.0)
-        f_lo = _load_residual(lo, load_n, slip, radius_m, width_m, snow) if lo > 0.0 else -load_n
+        f_lo, forces_lo = _residual_above_zero(lo, load_n, slip, radius_m, width_m, snow)
     while f_hi < 0.0 and hi < theta_max:
-        lo, f_lo = hi, f_hi
+        lo, f_lo, forces_lo = hi, f_hi, forces_hi
         step *= 4.0
         hi = min(guess + step, theta_max)
-        f_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
-    return lo, hi, f_lo, f_hi
+        f_hi, forces_hi = _load_residual(hi, load_n, slip, radius_m, width_m, snow)
+    return lo, hi, f_lo, f_hi, forces_lo, forces_hi
+
+
+@njit(cache=True, nogil=True)
+def _residual_above_zero(theta1_rad, load_n, slip, radius_m, width_m, snow):
+    """:func:`_load_residual`, and -load with NaN forces at theta_1 <= 0 (no contact)."""
+    if theta1_rad > 0.0:
+        return _load_residual(theta1_rad, load_n, slip, radius_m, width_m, snow)
+    return -load_n, _NO_FORCES
 
 
 @njit(cache=True, nogil=True)
@@ -201,25 +218,35 @@ def solve_entry_angle(load_n, slip, radius_m, width_m, snow, theta1_guess_rad=ma
         the load. WHEEL_BOTTOMED: the snow cannot carry it above the dense layer; theta_1 is
         then theta_max and the layer carries the rest.
     """
+    theta1, status, _ = _solve_entry(load_n, slip, radius_m, width_m, snow, theta1_guess_rad)
+    return theta1, status
+
+
+@njit(cache=True, nogil=True)
+def _solve_entry(load_n, slip, radius_m, width_m, snow, theta1_guess_rad):
+    """:func:`solve_entry_angle`, and the :func:`wheel_forces` tuple at the theta_1 it returns
+    (NaN where none was integrated: invalid, or no contact)."""
     if not (load_n > 0.0 and radius_m > 0.0 and width_m > 0.0 and -1.0 < slip < 1.0):
-        return math.nan, WHEEL_INVALID
+        return math.nan, WHEEL_INVALID, _NO_FORCES
     layer = dense_layer_depth(snow)
     if layer <= 0.0:
-        return 0.0, WHEEL_BOTTOMED
+        return 0.0, WHEEL_BOTTOMED, _NO_FORCES
     by_layer = layer < radius_m
     # Just above the layer, so that the stress at theta_m = 0 (c_1 = c_2 i = 0) stays finite.
     theta_max = math.acos(1.0 - layer * (1.0 - 1e-12) / radius_m) if by_layer else 0.5 * math.pi
     if 0.0 < theta1_guess_rad < theta_max:
-        lo, hi, f_lo, f_hi = _bracket_around(theta1_guess_rad, theta_max, load_n, slip, radius_m,
-                                             width_m, snow)
+        lo, hi, f_lo, f_hi, forces_lo, forces_hi = _bracket_around(theta1_guess_rad, theta_max, load_n, slip,
+                                                                   radius_m, width_m, snow)
         if f_hi < 0.0:
-            return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED
-        return _brent(lo, hi, f_lo, f_hi, load_n, slip, radius_m, width_m, snow), WHEEL_OK
-    f_max = _load_residual(theta_max, load_n, slip, radius_m, width_m, snow)
+            return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED, forces_hi
+        theta1, forces = _brent(lo, hi, f_lo, f_hi, forces_lo, forces_hi, load_n, slip, radius_m, width_m, snow)
+        return theta1, WHEEL_OK, forces
+    f_max, forces_max = _load_residual(theta_max, load_n, slip, radius_m, width_m, snow)
     if f_max < 0.0:
-        return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED
-    theta1 = _brent(0.0, theta_max, -load_n, f_max, load_n, slip, radius_m, width_m, snow)
-    return theta1, WHEEL_OK
+        return theta_max, WHEEL_BOTTOMED if by_layer else WHEEL_BURIED, forces_max
+    theta1, forces = _brent(0.0, theta_max, -load_n, f_max, _NO_FORCES, forces_max, load_n, slip, radius_m,
+                            width_m, snow)
+    return theta1, WHEEL_OK, forces
 
 
 @njit(cache=True, nogil=True)
@@ -260,12 +287,14 @@ def rigid_wheel(load_n, slip, radius_m, width_m, snow, with_bulldozing, theta1_g
     compacted (z_m = 0) the whole load is carried this way.
     """
     nan = math.nan
-    theta1, status = solve_entry_angle(load_n, slip, radius_m, width_m, snow, theta1_guess_rad)
+    theta1, status, forces = _solve_entry(load_n, slip, radius_m, width_m, snow, theta1_guess_rad)
     if status == WHEEL_INVALID or status == WHEEL_BURIED:
         thetam = nan if status == WHEEL_INVALID else max_stress_angle(theta1, slip, snow.c1, snow.c2)
         return WheelResult(status, theta1, thetam, nan if status == WHEEL_INVALID else radius_m,
                            nan, nan, nan, nan, nan, nan, nan, nan)
-    snow_load, thrust, compaction, torque, thetam = wheel_forces(theta1, slip, radius_m, width_m, snow)
+    if not forces[0] == forces[0]:  # none integrated at theta_1 (no contact: snow already compacted)
+        forces = wheel_forces(theta1, slip, radius_m, width_m, snow)
+    snow_load, thrust, compaction, torque, thetam = forces
     layer_load = 0.0
     if status == WHEEL_BOTTOMED:
         layer_load = max(load_n - snow_load, 0.0)
