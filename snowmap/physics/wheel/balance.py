@@ -18,7 +18,7 @@ from numba import njit
 from snowmap.physics.wheel.extras import bulldozing_depth, bulldozing_resistance
 from snowmap.physics.wheel.pressure import dense_layer_depth
 from snowmap.physics.wheel.shear import shear_displacement, shear_stress
-from snowmap.physics.wheel.stress import max_stress_angle, normal_stress
+from snowmap.physics.wheel.stress import front_normal_stress, max_stress_angle, rear_normal_stress
 
 # 24 nodes per region: adaptive scipy quadrature agrees to 5e-8 relative (the tests ask 1e-6).
 QUAD_NODES = 24
@@ -57,8 +57,11 @@ class WheelResult(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def _region_integrals(lo, hi, theta1, thetam, theta2, slip, radius_m, width_m, snow):
-    """Gauss–Legendre integrals over [lo, hi] of sigma cos, tau sin, tau cos, sigma sin, tau."""
+def _region_integrals(lo, hi, theta1, thetam, theta2, slip, radius_m, width_m, snow, front):
+    """Gauss–Legendre integrals over [lo, hi] of sigma cos, tau sin, tau cos, sigma sin, tau,
+    on the front region (Eq. 3, ``front``: [theta_m, theta_1]) or the rear one (Eq. 4,
+    [theta_2, theta_m]); :func:`~snowmap.physics.wheel.stress.normal_stress` without its
+    region test, which is known here."""
     s_cos = 0.0
     t_sin = 0.0
     t_cos = 0.0
@@ -71,10 +74,17 @@ def _region_integrals(lo, hi, theta1, thetam, theta2, slip, radius_m, width_m, s
     for k in range(QUAD_NODES):
         theta = mid + half * _GL_X[k]
         w = half * _GL_W[k]
-        sigma = normal_stress(theta, theta1, thetam, theta2, radius_m, width_m, snow)
-        tau = shear_stress(sigma, shear_displacement(theta, theta1, slip, radius_m), snow)
+        # First, so that the cos and sin in the stress laws below (Eq. 3, Eq. 9) reuse them
+        # (after inlining): 40 % of a wheel_forces when each was computed twice.
         c = math.cos(theta)
         s = math.sin(theta)
+        if theta > theta1 or theta < theta2:  # off the arc: theta_m below theta_2 in a hard skid
+            sigma = 0.0
+        elif front:
+            sigma = front_normal_stress(theta, theta1, radius_m, width_m, snow)
+        else:
+            sigma = rear_normal_stress(theta, theta1, thetam, theta2, radius_m, width_m, snow)
+        tau = shear_stress(sigma, shear_displacement(theta, theta1, slip, radius_m), snow)
         s_cos += w * sigma * c
         t_sin += w * tau * s
         t_cos += w * tau * c
@@ -105,8 +115,8 @@ def wheel_forces(theta1_rad, slip, radius_m, width_m, snow):
     """
     thetam = max_stress_angle(theta1_rad, slip, snow.c1, snow.c2)
     theta2 = snow.theta2_rad
-    f = _region_integrals(thetam, theta1_rad, theta1_rad, thetam, theta2, slip, radius_m, width_m, snow)
-    r = _region_integrals(theta2, thetam, theta1_rad, thetam, theta2, slip, radius_m, width_m, snow)
+    f = _region_integrals(thetam, theta1_rad, theta1_rad, thetam, theta2, slip, radius_m, width_m, snow, True)
+    r = _region_integrals(theta2, thetam, theta1_rad, thetam, theta2, slip, radius_m, width_m, snow, False)
     rb = radius_m * width_m
     load = rb * (f[0] + r[0] + f[1] + r[1])
     thrust = rb * (f[2] + r[2])
