@@ -133,6 +133,13 @@ TORQUE_MARGIN_PEAK_RESIDUAL_NM = 1.5
 BURIED_PULL_MARGIN = 0.002  # pull where some cell corners are buried, as a fraction of the load [-]
 BURIED_SINKAGE_MARGIN_M = 0.02  # sinkage there (the estimate is off by up to 0.016 m) [m]
 CAPACITY_MARGIN = 0.01      # load / interpolated capacity, against burial [-]
+# Interpolated pull of the node below the largest-pull node, against the exact largest pull
+# and the required pull, as a fraction of the load [-] (_exact_top): where its cell corners
+# do not straddle, the interpolated pull there was off by at most 0.016 of the load (34,485
+# pixels of figure 4's scene that take _exact_top; where they straddle, 0.057, so those
+# nodes are always solved), and the exact node below exceeded the exact top on 2 of them,
+# by 2e-6 of the load.
+TOP_BELOW_MARGIN = 0.02
 
 
 SNOW_FREE_DENSITY_KG_M3 = 300.0  # see _column_density: the value does not matter
@@ -780,19 +787,33 @@ def _top_straddles_layer(status, wheel, i, j, k, slips, node):
     grouser share where it reaches 0 (some corners with remaining bulldozing, some without:
     the interpolated share through its zero is still off by ~1 % of a small pull in deep soft
     snow, where R_b is kN); both checked at the largest-pull node and the node below it."""
+    top = _top_node(slips, node)
+    if top < 0:
+        return False
+    return _node_straddles(status, wheel, i, j, k, top) or (top > 0 and _node_straddles(status, wheel, i, j, k,
+                                                                                          top - 1))
+
+
+@njit(cache=True, nogil=True)
+def _top_node(slips, node):
+    """The slip node of the largest finite net pull of rover_point_table's curve (-1: none)."""
     top = -1
     for m in range(slips.size):
         if math.isfinite(node[_ROW_NET, m]) and (top < 0 or node[_ROW_NET, m] > node[_ROW_NET, top]):
             top = m
-    if top < 0:
-        return False
-    for m in range(max(top - 1, 0), top + 1):
-        first = status[i, j, k, m]
-        dozed = wheel[i, j, k, m, 2] > 0.0
-        for c in range(1, 8):
-            a, b, d = i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)
-            if status[a, b, d, m] != first or (wheel[a, b, d, m, 2] > 0.0) != dozed:
-                return True
+    return top
+
+
+@njit(cache=True, nogil=True)
+def _node_straddles(status, wheel, i, j, k, m):
+    """Whether the 8 corners of cell (i, j, k) disagree at slip node m on the wheel's status
+    or on the sign of the bulldozing column (:func:`_top_straddles_layer`)."""
+    first = status[i, j, k, m]
+    dozed = wheel[i, j, k, m, 2] > 0.0
+    for c in range(1, 8):
+        a, b, d = i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)
+        if status[a, b, d, m] != first or (wheel[a, b, d, m, 2] > 0.0) != dozed:
+            return True
     return False
 
 
@@ -823,20 +844,23 @@ def _exact_crossing(depth_m, density_kg_m3, load_n, need, slips, rover, snow, no
 
 
 @njit(cache=True, nogil=True)
-def _exact_top(depth_m, density_kg_m3, load_n, need, slips, rover, snow, node):
-    """The equilibrium of rover_point_table's curve after solving its largest-pull node and
-    the one below exactly (warm-started at their interpolated sinkages): two wheel solves
-    instead of a whole direct solve decide whether the largest pull reaches the required pull."""
-    top = -1
-    for m in range(slips.size):
-        if math.isfinite(node[_ROW_NET, m]) and (top < 0 or node[_ROW_NET, m] > node[_ROW_NET, top]):
-            top = m
+def _exact_top(depth_m, density_kg_m3, load_n, need, slips, status, wheel, i, j, k, rover, snow, node):
+    """The equilibrium of rover_point_table's curve after solving its largest-pull node exactly
+    (warm-started at its interpolated sinkage), and the one below where it may matter: one or
+    two wheel solves instead of a whole direct solve decide whether the largest pull reaches
+    the required pull. The node below is solved when its cell corners straddle
+    (:func:`_node_straddles`) or when its interpolated pull is within TOP_BELOW_MARGIN of the
+    exact top or of the required pull (it could be the true largest pull, a kink between the
+    two, or hold the crossing)."""
+    top = _top_node(slips, node)
     if top >= 0:
         px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
         _solve_node(px, load_n, slips, top, rover, node)
-        if top > 0 and math.isfinite(node[_ROW_NET, top - 1]):
-            # The true largest pull may be the node below (a kink between the two).
-            _solve_node(px, load_n, slips, top - 1, rover, node)
+        below = top - 1
+        if below >= 0 and math.isfinite(node[_ROW_NET, below]) and (
+                _node_straddles(status, wheel, i, j, k, below)
+                or node[_ROW_NET, below] + TOP_BELOW_MARGIN * load_n >= min(node[_ROW_NET, top], need)):
+            _solve_node(px, load_n, slips, below, rover, node)
     return _node_equilibrium(slips, node, need, rover.wheel_radius_m, _kinked(rover))[0]
 
 
@@ -907,8 +931,8 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table, work=None):
     margin) reaches the required pull or the largest sure pull; on figure 4's scene about
     1 % of the pixels take one or two such solves. Where the GO/NOGO reason is within the
     margins of changing, the nodes that decide it are solved exactly: the largest-pull node
-    and the one below (:func:`_exact_top`), or the two around i* and the refine between them
-    (:func:`_exact_crossing`, :func:`_state_near_threshold`).
+    and, where it may matter, the one below (:func:`_exact_top`), or the two around i* and
+    the refine between them (:func:`_exact_crossing`, :func:`_state_near_threshold`).
 
     Call it from a ``nogil`` njit loop and run blocks on threads: numba's ``prange`` cannot
     pass this NamedTuple (nested records) into its parallel loop body.
@@ -978,7 +1002,7 @@ def rover_point_tabulated(depth_m, density_kg_m3, slope_rad, zw_max_m, density_m
     if _pull_near_threshold(eq, load, need) or _top_straddles_layer(status, wheel, i, j, k, slips, node):
         # Decided by the exact largest pull: worth one wheel solve, not a whole direct solve
         # (on a scene near its critical slope a few % of the pixels are this close).
-        eq = _exact_top(depth_m, density_kg_m3, load, need, slips, rover, snow, node)
+        eq = _exact_top(depth_m, density_kg_m3, load, need, slips, status, wheel, i, j, k, rover, snow, node)
     if _state_near_threshold(eq, rover, snow):
         # Torque or sinkage near its limit at i*: solve i* exactly between the slip nodes
         # around it, as the direct solve does (a few wheel solves, not the whole curve).
