@@ -695,7 +695,8 @@ _ROW_NET_Z = 7
 _ROW_NET_T = 8
 _ROW_UPPER = 9      # for a node to solve exactly, a bound of its pull; else -inf
 _ROW_BOTTOMED = 10  # 1 when on the dense layer
-_ROWS = 11
+_ROW_EXACT = 11     # 1 once the node is solved exactly for this pixel (_solve_node)
+_ROWS = 12
 
 
 @njit(cache=True, nogil=True)
@@ -819,28 +820,40 @@ def _node_straddles(status, wheel, i, j, k, m):
 
 @njit(cache=True, nogil=True)
 def _exact_crossing(depth_m, density_kg_m3, load_n, need, slips, rover, snow, node, eq):
-    """i* of rover_point_table's curve solved exactly: the two slip nodes around the crossing
-    by exact wheel solves, then :func:`_refine` between them. found = -2 when the exact nodes
-    do not bracket the required pull (the caller then takes the direct solve)."""
+    """i* of rover_point_table's curve solved exactly, as :func:`equilibrium_on` finds it: from
+    the interpolated crossing, exact wheel solves walk to the slip node where the exact pull
+    first reaches the required pull (up while it falls short, down while the node below
+    reaches it too), then :func:`_refine` between that node and the one below; i* is the node
+    itself where the node below is buried or there is none. found = -2 when the walk runs off
+    the slip nodes (the caller then takes the direct solve)."""
     cross = -1
     for m in range(slips.size):
         if math.isfinite(node[_ROW_NET, m]) and node[_ROW_NET, m] >= need:
             cross = m
             break
-    if cross <= 0 or not math.isfinite(node[_ROW_NET, cross - 1]):
+    if cross < 0:
         return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
     px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-    a = cross - 1
-    _solve_node(px, load_n, slips, a, rover, node)
-    _solve_node(px, load_n, slips, cross, rover, node)
-    fa = node[_ROW_NET, a]
+    _solve_node_once(px, load_n, slips, cross, rover, node)
+    while not node[_ROW_NET, cross] >= need:  # short of the pull, or buried (NaN)
+        cross += 1
+        if cross == slips.size:
+            return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
+        _solve_node_once(px, load_n, slips, cross, rover, node)
+    while cross > 0:
+        _solve_node_once(px, load_n, slips, cross - 1, rover, node)
+        if not node[_ROW_NET, cross - 1] >= need:
+            break
+        cross -= 1
     fb = node[_ROW_NET, cross]
-    if not (fa < need <= fb):
-        return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
-    status_b = WHEEL_BOTTOMED if node[_ROW_BOTTOMED, cross] > 0.5 else 0
-    return _refine(px, load_n, need, slips[a], slips[cross], fa, fb, node[_ROW_NET_Z, a], node[_ROW_NET_Z, cross],
-                   node[_ROW_NET_T, a], node[_ROW_NET_T, cross], status_b, max(eq.max_pull_n, fb), rover,
-                   CROSSING_TOLERANCE)
+    bottomed = int(node[_ROW_BOTTOMED, cross] > 0.5)
+    if cross == 0 or not math.isfinite(node[_ROW_NET, cross - 1]):
+        return Equilibrium(1, slips[cross], node[_ROW_NET_Z, cross], fb, node[_ROW_NET_T, cross],
+                           max(eq.max_pull_n, fb), bottomed)
+    a = cross - 1
+    return _refine(px, load_n, need, slips[a], slips[cross], node[_ROW_NET, a], fb, node[_ROW_NET_Z, a],
+                   node[_ROW_NET_Z, cross], node[_ROW_NET_T, a], node[_ROW_NET_T, cross],
+                   WHEEL_BOTTOMED if bottomed else 0, max(eq.max_pull_n, fb), rover, CROSSING_TOLERANCE)
 
 
 @njit(cache=True, nogil=True)
@@ -855,12 +868,12 @@ def _exact_top(depth_m, density_kg_m3, load_n, need, slips, status, wheel, i, j,
     top = _top_node(slips, node)
     if top >= 0:
         px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-        _solve_node(px, load_n, slips, top, rover, node)
+        _solve_node_once(px, load_n, slips, top, rover, node)
         below = top - 1
         if below >= 0 and math.isfinite(node[_ROW_NET, below]) and (
                 _node_straddles(status, wheel, i, j, k, below)
                 or node[_ROW_NET, below] + TOP_BELOW_MARGIN * load_n >= min(node[_ROW_NET, top], need)):
-            _solve_node(px, load_n, slips, below, rover, node)
+            _solve_node_once(px, load_n, slips, below, rover, node)
     return _node_equilibrium(slips, node, need, rover.wheel_radius_m, _kinked(rover))[0]
 
 
@@ -886,6 +899,14 @@ def _solve_node(px, load_n, slips, m, rover, node):
     node[_ROW_NET_T, m] = torque
     node[_ROW_BOTTOMED, m] = 1.0 if status == WHEEL_BOTTOMED else 0.0
     node[_ROW_UPPER, m] = -math.inf
+    node[_ROW_EXACT, m] = 1.0
+
+
+@njit(cache=True, nogil=True)
+def _solve_node_once(px, load_n, slips, m, rover, node):
+    """:func:`_solve_node` unless this pixel has solved node m already (_settle_unsure, _exact_top)."""
+    if node[_ROW_EXACT, m] == 0.0:
+        _solve_node(px, load_n, slips, m, rover, node)
 
 
 @njit(cache=True, nogil=True)
@@ -1071,6 +1092,7 @@ def _unburied_curve(status, wheel, slips, switch_sinkage, i, j, k, weights, load
     for m in range(slips.size):
         node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
         node[_ROW_UPPER, m] = -math.inf
+        node[_ROW_EXACT, m] = 0.0
         if node[_ROW_DOZING, m] > 0.0 and abs(node[_ROW_NET_Z, m] - switch_sinkage[m]) < SINKAGE_MARGIN_M:
             node[_ROW_UPPER, m] = node[_ROW_PULL, m] + PULL_MARGIN * load_n
             unsure = True
@@ -1123,6 +1145,7 @@ def _node_curve(depth_m, density_kg_m3, load_n, slips, status, inv_capacity, swi
     unsure = False
     for m in range(slips.size):
         node[_ROW_UPPER, m] = -math.inf
+        node[_ROW_EXACT, m] = 0.0
         node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
         n_buried = node[_ROW_N_BURIED, m]
         if n_buried > 0.0 and (n_buried == 8.0 or _buried_at(depth_m, density_kg_m3, load_n, slips[m], _bilinear(
