@@ -537,6 +537,10 @@ def rover_map() -> Section:
     depth, density, slope = arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"]
     out = run_rover_block(depth, density, slope, table)  # compiles or loads the numba cache
     seconds = best_of(3, run_rover_block, depth, density, slope, table)
+    # CPU time of one map, summed over its threads: what a loaded machine inflates least.
+    cpu = time.process_time()
+    run_rover_block(depth, density, slope, table)
+    cpu_us = (time.process_time() - cpu) / pixels * 1e6
     margin, reason = out["tow_margin"].ravel(), out["reason"].ravel()
     rate = pixels / seconds / 1e6
 
@@ -592,6 +596,8 @@ def rover_map() -> Section:
         "| method | throughput | vs scipy |",
         "|---|---|---|",
         f"| table map, {threads} threads | {rate:.2f} Mpx/s | {rate * 1e6 / scipy_rate:,.0f}x |",
+        f"| table map, CPU time per pixel (all threads) | {cpu_us:.2f} us: {2 / cpu_us:.2f} Mpx/s on 2 idle cores "
+        f"| |",
         f"| direct numba solve per pixel (`rover_point`), 1 thread | {direct_rate:,.0f} px/s | {direct_rate / scipy_rate:,.0f}x |",
         f"| direct scipy solve per pixel (`snowmap/bench/rover_scipy.py`: brentq + quad), 1 thread | {scipy_rate:,.0f} px/s | 1x |",
         "",
@@ -618,7 +624,8 @@ def rover_map() -> Section:
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "
                      "direct pull {:.1f} N, table {:.1f} N.".format(*worst_pixel))
-    return Section("Rover (rigid-wheel) map", f"{rate:.2f} Mpx/s, pull error <= {worst_rel:.2%}",
+    return Section("Rover (rigid-wheel) map",
+                   f"{rate:.2f} Mpx/s ({cpu_us:.2f} us CPU per pixel), pull error <= {worst_rel:.2%}",
                    ">= 1 Mpx/s on 2 cores, <= 0.5 % drawbar pull", verdict,
                    f"{BENCH} --only rover", lines)
 
