@@ -133,6 +133,11 @@ TORQUE_MARGIN_PEAK_RESIDUAL_NM = 1.5
 BURIED_PULL_MARGIN = 0.002  # pull where some cell corners are buried, as a fraction of the load [-]
 BURIED_SINKAGE_MARGIN_M = 0.02  # sinkage there (the estimate is off by up to 0.016 m) [m]
 CAPACITY_MARGIN = 0.01      # load / interpolated capacity, against burial [-]
+# z_w cells from 0 whose pixels take the exact largest pull (_exact_top): across the first
+# two (z_w below 1.1 mm for FrostyBoy's table) the wheel goes from the base's Coulomb
+# friction to shearing the snow, and the interpolated pull was off by up to 11 % (5 of 30,000
+# random pixels of figure 4's scene, all NOGO for traction); 0.02 % of the scene's pixels.
+THIN_SNOW_CELLS = 2
 # Interpolated pull of the node below the largest-pull node, against the exact largest pull
 # and the required pull, as a fraction of the load [-] (_exact_top): where its cell corners
 # do not straddle, the interpolated pull there was off by at most 0.016 of the load (34,485
@@ -859,16 +864,19 @@ def _exact_crossing(depth_m, density_kg_m3, load_n, need, slips, rover, snow, no
 @njit(cache=True, nogil=True)
 def _exact_top(depth_m, density_kg_m3, load_n, need, slips, status, wheel, i, j, k, rover, snow, node):
     """The equilibrium of rover_point_table's curve after solving its largest-pull node exactly
-    (warm-started at its interpolated sinkage), and the one below where it may matter: one or
-    two wheel solves instead of a whole direct solve decide whether the largest pull reaches
-    the required pull. The node below is solved when its cell corners straddle
+    (warm-started at its interpolated sinkage; again if another node's interpolated pull is
+    then the largest), and the one below where it may matter: one or two wheel solves instead
+    of a whole direct solve decide whether the largest pull reaches the required pull. The
+    node below is solved when its cell corners straddle
     (:func:`_node_straddles`) or when its interpolated pull is within TOP_BELOW_MARGIN of the
     exact top or of the required pull (it could be the true largest pull, a kink between the
     two, or hold the crossing)."""
     top = _top_node(slips, node)
     if top >= 0:
         px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-        _solve_node_once(px, load_n, slips, top, rover, node)
+        while node[_ROW_EXACT, top] == 0.0:  # until the largest pull is an exact one
+            _solve_node(px, load_n, slips, top, rover, node)
+            top = max(_top_node(slips, node), 0)
         below = top - 1
         if below >= 0 and math.isfinite(node[_ROW_NET, below]) and (
                 _node_straddles(status, wheel, i, j, k, below)
@@ -1020,7 +1028,8 @@ def rover_point_tabulated(depth_m, density_kg_m3, slope_rad, zw_max_m, density_m
         eq = _node_equilibrium(slips, node, need, rover.wheel_radius_m, _kinked(rover))[0]
     else:
         eq = _settle_unsure(depth_m, density_kg_m3, load, need, best_sure, slips, rover, snow, node)
-    if _pull_near_threshold(eq, load, need) or _top_straddles_layer(status, wheel, i, j, k, slips, node):
+    if (_pull_near_threshold(eq, load, need) or (i < THIN_SNOW_CELLS and u > 0.0)
+            or _top_straddles_layer(status, wheel, i, j, k, slips, node)):
         # Decided by the exact largest pull: worth one wheel solve, not a whole direct solve
         # (on a scene near its critical slope a few % of the pixels are this close).
         eq = _exact_top(depth_m, density_kg_m3, load, need, slips, status, wheel, i, j, k, rover, snow, node)
