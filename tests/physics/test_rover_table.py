@@ -117,3 +117,21 @@ def _share(px, load, slip):
     """The continuous grouser share's unclipped value (1 - n_g / n_g,min) of FrostyBoy at a slip."""
     z = wheel_at_slip(px, load, slip, FROSTY)[1]
     return 1.0 - FROSTY.grousers / min_grouser_count(slip, FROSTY.grouser_height_m, z, FROSTY.wheel_radius_m)
+
+
+@pytest.mark.parametrize("depth, density, deg", [
+    (0.000206418, 300.0266, 26.3088), (0.000194265, 299.6418, 27.7070),  # figure 4's scene, 10 % off
+    (0.000312432, 292.2620, 16.1985), (0.000629407, 285.1634, 17.8109),
+    (0.000228677, 210.0329, 7.4136), (0.000353605, 212.9037, 6.7737),    # the FrostyBoy demo: GO, wrongly
+])
+def test_table_pull_in_snow_thinner_than_a_millimetre(depth, density, deg):
+    # Across the first z_w cells (0 to ~1 mm) the wheel goes from the base's Coulomb friction
+    # to shearing the snow, and the interpolated largest pull was off by up to 11 % (figure
+    # 4's scene); the last two pixels the demo map called GO with +0.4 and +8.7 N of tow
+    # margin, which the direct solve puts at -14.3 and -4.9 N (NOGO, traction). Those cells
+    # now take the exact largest pull (THIN_SNOW_CELLS).
+    table = rover_table(FROSTY, DENSITY)
+    d = rover_point(depth, density, math.radians(deg), FROSTY, DENSITY)
+    t = rover_point_table(depth, density, math.radians(deg), table)
+    assert t.reason == d.reason
+    assert abs(t.drawbar_pull_n - d.drawbar_pull_n) <= 0.005 * abs(d.drawbar_pull_n)
