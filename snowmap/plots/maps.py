@@ -46,6 +46,10 @@ REASON_LABELS = {REASON_TRACTION: "NOGO: traction (pull < resistance)",
                  REASON_BELLY: "NOGO: belly (rut > clearance)",
                  REASON_TORQUE: "NOGO: torque (motors too weak)"}
 HATCH = "//"
+# The hatched mask is decimated to at most this many cells a side, about a panel's width
+# in screen pixels at DPI: the contour of a preview-sized noisy mask (1200 px) held about
+# 150 MB per panel while drawn, the largest share of a run's peak memory (measured).
+HATCH_MAX_CELLS = 600
 DPI = 110
 TITLE_PT = 12
 
@@ -215,13 +219,18 @@ def wrapped_title(title: str, date: str | None, crs, width_in: float) -> str:
 
 
 def _hatch(ax, preview, mask) -> None:
-    """Hatch the pixels of ``mask`` (pixel-exact: a contour of the 0/1 array at 0.5)."""
+    """Hatch the pixels of ``mask`` (a contour of the 0/1 array at 0.5 along the pixel
+    borders), every ``k``-th pixel standing for ``k`` x ``k`` where the mask is more than
+    :data:`HATCH_MAX_CELLS` a side."""
     x0, x1, y0, y1 = preview.extent
+    k = max(1, math.ceil(max(mask.shape) / HATCH_MAX_CELLS))
+    mask = mask[::k, ::k]
     rows, cols = mask.shape
     t = preview.grid.transform
     # Pixel edges, padded by a pixel of False, so the contour follows the pixel borders.
-    xs = np.linspace(t.c, t.c + t.a * cols * preview.step, cols + 1)
-    ys = np.linspace(t.f, t.f + t.e * rows * preview.step, rows + 1)
+    step = preview.step * k
+    xs = np.linspace(t.c, t.c + t.a * cols * step, cols + 1)
+    ys = np.linspace(t.f, t.f + t.e * rows * step, rows + 1)
     grid = np.zeros((2 * rows + 2, 2 * cols + 2))
     grid[1:-1, 1:-1] = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
     gx = np.concatenate([[xs[0]], np.repeat(xs, 2)[1:-1], [xs[-1]]])
