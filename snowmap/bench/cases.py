@@ -24,6 +24,7 @@ from snowmap.bench.rover_scipy import rover_pull_scipy
 from snowmap.catalogue import COMPARISON_SPEED, output_name
 from snowmap.codes import (
     MODEL_UPDATED,
+    NOGO_NODATA,
     REASON_GO,
     REASON_TORQUE,
     REASON_TRACTION,
@@ -38,7 +39,7 @@ from snowmap.io.prepare import CLASS_ABSENT
 from snowmap.io.read import Grid, open_scene
 from snowmap.io.slope import slope_horn
 from snowmap.io.write import OutputSet
-from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel
+from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel, run_nrmm_block
 from snowmap.kernels.rover import run_rover_block
 from snowmap.physics.vectorise import VECTOR_WIDTH
 from snowmap.physics.wheel.rover import build_rover_table, rover_point
@@ -759,43 +760,102 @@ def route_travel_time(work: Path) -> Section:
                    f"<= {ROUTE_GOAL}x the bare search", verdict, f"{BENCH} --only route", lines)
 
 
-def _realisation_cost(strip_rows: int = 128, width: int = 1024, samples: int = 10):
-    """In one process, on a strip of the bench scene: seconds of the deterministic kernel
-    (both chain scenarios) and of one Monte Carlo realisation, best of three, and the
-    share of the strip's pixels deeper than the fitted 64 cm (the bounded sinkage's
-    quadrature runs there), which bound what N realisations cost."""
+# The strips of figure 7's cost per pixel-realisation: the bench scene, and the same with
+# the depth capped at 30 cm, where the deep-snow physics (deeper than the fitted 64 cm)
+# runs on no pixel even with the drawn depth errors (3 sigma of the default 10 cm).
+SHALLOW_DEPTH_M = 0.30
+
+
+@dataclass
+class RealisationCost:
+    """CPU seconds per pixel on one thread (figure 7): the deterministic kernel (both
+    chain scenarios) on the scene and on one realisation's drawn inputs, and one
+    Monte Carlo realisation; the share of pixels deeper than the fitted 64 cm."""
+
+    deterministic: float
+    deterministic_drawn: float
+    realisation: float
+    deep_share: float
+
+    @property
+    def overhead(self) -> float:
+        """What a realisation costs beyond the deterministic physics of its inputs."""
+        return self.realisation - self.deterministic_drawn
+
+
+def _cpu_best(f, repeats: int = 3) -> float:
+    f()  # compiled
+    best = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        f()
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def _realisation_costs(strip_rows: int = 64, width: int = 1024,
+                       samples: int = UNCERTAINTY_SAMPLES) -> dict[str, RealisationCost]:
+    """In this process on one thread, on a strip of the bench scene and of its shallow
+    version: the CPU per pixel of the deterministic kernel and of a realisation (``samples``
+    of them, best of three), which predict what N realisations cost against the kernel."""
     from snowmap.families import load_model
+    from snowmap.kernels.uncertainty import _perturb, input_deviates, run_uncertainty_block
     from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
     from snowmap.scenario import Uncertainty
 
-    values = scenes.fields(0, 0, strip_rows, width)
-    shape = values["depth"].shape
-    arrays = {"depth_m": values["depth"].astype(np.float64),
-              "density_kg_m3": values["density"].astype(np.float64),
-              "slope_rad": np.zeros(shape), "surface": np.full(shape, CLASS_ABSENT, np.int8),
-              "substrate": np.full(shape, CLASS_ABSENT, np.int8), "origin": (0, 0),
-              "pixel_m": scenes.PIXEL_M}
     family, record = load_model(VEHICLE)
-    settings = family.settings({}, "bench", record)
-    deterministic = Job.for_run(family, record, settings)
-    monte_carlo = Job.for_run(family, record, settings,
-                              uncertainty=Uncertainty(samples=samples, seed=1))
-    seconds = {}
-    for name, job in (("deterministic", deterministic), ("monte_carlo", monte_carlo)):
-        job.compute(arrays)  # compiled
-        best = math.inf
-        for _ in range(3):
-            start = time.perf_counter()
-            job.compute(arrays)
-            best = min(best, time.perf_counter() - start)
-        seconds[name] = best
-    deep = float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M))
-    return seconds["deterministic"], seconds["monte_carlo"] / samples, deep
+    model = Job.for_run(family, record, family.settings({}, "bench", record)).model
+    uncertainty = Uncertainty(samples=samples, seed=1)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    costs = {}
+    try:
+        for name, cap in (("shallow", SHALLOW_DEPTH_M), ("bench", math.inf)):
+            values = scenes.fields(0, 0, strip_rows, width)
+            shape = values["depth"].shape
+            arrays = {"depth_m": np.minimum(values["depth"], cap).astype(np.float64),
+                      "density_kg_m3": values["density"].astype(np.float64),
+                      "slope_rad": np.zeros(shape),
+                      "surface": np.full(shape, CLASS_ABSENT, np.int8),
+                      "substrate": np.full(shape, CLASS_ABSENT, np.int8), "origin": (0, 0),
+                      "pixel_m": scenes.PIXEL_M}
+
+            def deterministic(a):
+                return run_nrmm_block(a["depth_m"], a["density_kg_m3"], a["slope_rad"],
+                                      model.vehicle, [0, 1], model.model, model.surface,
+                                      model.substrate, a["surface"], a["substrate"],
+                                      model.sinkage)[0]["nogo"]
+
+            nogo = deterministic(arrays)
+            # Realisation 0's inputs, as the Monte Carlo kernel draws them.
+            drawn = dict(arrays, depth_m=np.empty(shape), density_kg_m3=np.empty(shape),
+                         slope_rad=np.empty(shape))
+            z = np.empty((3, width))
+            mapped = (nogo != NOGO_NODATA).astype(np.uint8)
+            for i in range(strip_rows):
+                input_deviates(1, 0, i, 0, 0.0, z)
+                _perturb(arrays["depth_m"][i], arrays["density_kg_m3"][i],
+                         arrays["slope_rad"][i], mapped[i], z, uncertainty.depth_sd_m,
+                         uncertainty.depth_rel_sd, uncertainty.density_sd_kg_m3,
+                         math.radians(uncertainty.slope_sd_deg), drawn["depth_m"][i],
+                         drawn["density_kg_m3"][i], drawn["slope_rad"][i])
+            pixels = strip_rows * width
+            monte_carlo = _cpu_best(lambda: run_uncertainty_block(
+                arrays, nogo, model.vehicle, [0, 1], model.model, model.surface,
+                model.substrate, (0, 0), uncertainty, model.sinkage), repeats=2)
+            costs[name] = RealisationCost(
+                _cpu_best(lambda: deterministic(arrays)) / pixels,
+                _cpu_best(lambda: deterministic(drawn)) / pixels,
+                monte_carlo / pixels / samples,
+                float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M)))
+    finally:
+        numba.set_num_threads(threads)
+    return costs
 
 
 def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = False) -> Section:
     """Figure 7: `snowmap run --samples 100` against the deterministic run of the same scene."""
-    kernel_s, realisation_s, deep_share = _realisation_cost()
+    costs = _realisation_costs()
     scenario, output = _scene(work, side)
     samples = ("--samples", str(UNCERTAINTY_SAMPLES), "--seed", "1")
     deterministic = run_map(scenario, output)
@@ -805,44 +865,68 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
     if not keep:
         shutil.rmtree(scenario.parent, ignore_errors=True)
     ratio = monte_carlo.seconds / deterministic.seconds
+    cpu_ratio = monte_carlo.cpu_seconds / deterministic.cpu_seconds
     peak = max(deterministic.peak_rss_bytes, monte_carlo.peak_rss_bytes)
     problems = ([] if ratio <= 3.0 else [f"{ratio:.2f}x the deterministic run, goal 3x"]) + (
         [] if monte_carlo.peak_rss_bytes <= GIB else [f"peak {peak / GIB:.2f} GiB > 1 GiB"])
     verdict = "met" if not problems else "missed: " + "; ".join(problems)
     pixels = side * side
+    run_px_ns = deterministic.cpu_seconds / pixels * 1e9
+    budget_ns = 2.0 * run_px_ns / UNCERTAINTY_SAMPLES  # N realisations in 2x the run
+    bench, shallow = costs["bench"], costs["shallow"]
+    rows = [f"| {name} ({100 * c.deep_share:.0f} % deeper than 64 cm) | "
+            f"{c.deterministic * 1e9:.1f} | {c.deterministic_drawn * 1e9:.1f} | "
+            f"{c.realisation * 1e9:.1f} | {c.realisation / c.deterministic:.2f}x | "
+            f"{c.overhead * 1e9:.1f} |" for name, c in (("bench scene", bench),
+                                                     ("shallow (depth <= 30 cm)", shallow))]
     lines = [
         f"`snowmap run` (block engine, {VEHICLE}, both chain scenarios) on the {side} x {side} "
         f"scene ({pixels / 1e6:.0f} Mpx), deterministic ({cogs['deterministic']} COGs) and with "
         f"`--samples {UNCERTAINTY_SAMPLES}` (the same plus P(GO), speed p10/p50/p90 and "
         f"confidence per scenario and P(chains turn GO): {cogs['monte_carlo']} COGs, and pgo.png), "
-        "one run each, "
-        "one after the other, each a whole process.",
+        "one run each, one after the other, each a whole process. Wall time is inflated by the "
+        "load; CPU time (user + system of the process, both threads) less so.",
         "",
-        "| run | time [s] | Mpx/s | pixel-realisations/s | peak RSS [MiB] |",
-        "|---|---|---|---|---|",
-        f"| deterministic | {deterministic.seconds:.1f} | {pixels / deterministic.seconds / 1e6:.2f} "
-        f"| - | {deterministic.peak_rss_bytes / 2**20:.0f} |",
+        "| run | wall [s] | CPU [s] | Mpx/s (wall) | pixel-realisations/s (wall) | peak RSS [MiB] |",
+        "|---|---|---|---|---|---|",
+        f"| deterministic | {deterministic.seconds:.1f} | {deterministic.cpu_seconds:.1f} | "
+        f"{pixels / deterministic.seconds / 1e6:.2f} | - | "
+        f"{deterministic.peak_rss_bytes / 2**20:.0f} |",
         f"| `--samples {UNCERTAINTY_SAMPLES}` | {monte_carlo.seconds:.1f} | "
-        f"{pixels / monte_carlo.seconds / 1e6:.2f} | "
+        f"{monte_carlo.cpu_seconds:.1f} | {pixels / monte_carlo.seconds / 1e6:.2f} | "
         f"{UNCERTAINTY_SAMPLES * pixels / monte_carlo.seconds / 1e6:.1f} M | "
         f"{monte_carlo.peak_rss_bytes / 2**20:.0f} |",
         "",
-        f"Ratio {ratio:.2f}x. A realisation costs one base pass and two chain passes per pixel "
-        "(the deterministic kernel's work) plus three normal deviates; the sorting network of "
-        "the percentiles is paid once per pixel.",
+        f"Ratio {ratio:.2f}x wall, {cpu_ratio:.2f}x CPU. Memory does not grow with N or the "
+        "raster: a row's realisations are computed together (its N speeds per pixel, "
+        "float32, sorted for the percentiles at the row's end: 2 x N x row width x 4 B per "
+        "thread), so a window holds only its outputs; the run's peak is the figures' drawing "
+        "and the COG conversions at the end, as in the deterministic run.",
         "",
-        "What limits it, measured in the benchmark process on a 128 x 1024 strip of the same "
-        f"scene (best of 3): the deterministic kernel takes {kernel_s * 1e3:.0f} ms "
-        f"({128 * 1024 / kernel_s / 1e6:.2f} Mpx/s) and one realisation {realisation_s * 1e3:.0f} "
-        f"ms ({realisation_s / kernel_s:.2f}x the deterministic kernel). "
-        f"{100 * deep_share:.0f} % of the scene's pixels are deeper than the fitted 64 cm, "
-        "where the bounded sinkage (the deep-snow physics) integrates over the snow column; "
-        "the Monte Carlo repeats that per realisation, since every realisation perturbs the "
-        f"depth and density. So {UNCERTAINTY_SAMPLES} realisations cost about "
-        f"{UNCERTAINTY_SAMPLES * realisation_s / kernel_s:.0f}x the deterministic kernel, "
-        "and the run is kernel-bound: only a cheaper deep-snow sinkage (e.g. tabulated in "
-        "depth and density, as the rover's pull-slip table is) or fewer realisations would "
-        "bring it near the goal; the reading and writing do not grow with N.",
+        "What a realisation costs, CPU per pixel on one thread in the benchmark process, on a "
+        "64 x 1024 strip of the scene (best of 3) and of the same strip with the depth capped "
+        f"at {100 * SHALLOW_DEPTH_M:.0f} cm (no deep-snow physics even with the drawn depth "
+        "errors), against the deterministic kernel (both chain scenarios) on the strip and on "
+        "one realisation's drawn inputs:",
+        "",
+        "| strip | deterministic [ns/px] | deterministic, drawn inputs [ns/px] | "
+        "realisation [ns/px] | realisation / deterministic | beyond the physics [ns/px] |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+        "A realisation is the deterministic kernel's work on its drawn inputs (one base pass "
+        "per pixel shared by the two chain passes) plus its three normal deviates (two "
+        "counter-based hashes and two Box-Muller transforms, the column 'beyond the physics'); "
+        "the P(GO) counts and the sorting network of the percentiles add little. Every "
+        "realisation moves the depth and density of every pixel, so the deep-snow physics "
+        "(the bounded sinkage's quadrature, the belly solver) reruns on the deep pixels each "
+        f"time. The run's own CPU is {run_px_ns:.0f} ns per pixel (reading, slope, kernel, "
+        "writing, COGs, figures), so the MC run costs about 1 + N x realisation / "
+        f"{run_px_ns:.0f} ns deterministic runs: the goal (3x with N = {UNCERTAINTY_SAMPLES}) "
+        f"needs a realisation of <= {budget_ns:.1f} ns per pixel, against "
+        f"{bench.realisation * 1e9:.0f} ns on the bench scene and "
+        f"{shallow.realisation * 1e9:.0f} ns where the snow is shallow "
+        f"(of which {shallow.overhead * 1e9:.0f} ns are the draws).",
     ]
     return Section(f"Monte Carlo: {UNCERTAINTY_SAMPLES} realisations at {side}^2 against the "
                    "deterministic run", f"{monte_carlo.seconds:.1f} s = {ratio:.2f}x "
