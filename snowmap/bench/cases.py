@@ -783,12 +783,12 @@ class RealisationCost:
         return self.realisation - self.deterministic_drawn
 
 
-def _cpu_best(f, repeats: int = 3) -> float:
-    f()  # compiled
+def _cpu_best(func, *args, repeats: int = 3) -> float:
+    func(*args)  # compiled
     best = math.inf
     for _ in range(repeats):
         start = time.process_time()
-        f()
+        func(*args)
         best = min(best, time.process_time() - start)
     return best
 
@@ -840,12 +840,12 @@ def _realisation_costs(strip_rows: int = 64, width: int = 1024,
                          math.radians(uncertainty.slope_sd_deg), drawn["depth_m"][i],
                          drawn["density_kg_m3"][i], drawn["slope_rad"][i])
             pixels = strip_rows * width
-            monte_carlo = _cpu_best(lambda: run_uncertainty_block(
-                arrays, nogo, model.vehicle, [0, 1], model.model, model.surface,
-                model.substrate, (0, 0), uncertainty, model.sinkage), repeats=2)
+            monte_carlo = _cpu_best(run_uncertainty_block, arrays, nogo, model.vehicle, [0, 1],
+                                    model.model, model.surface, model.substrate, (0, 0),
+                                    uncertainty, model.sinkage, repeats=2)
             costs[name] = RealisationCost(
-                _cpu_best(lambda: deterministic(arrays)) / pixels,
-                _cpu_best(lambda: deterministic(drawn)) / pixels,
+                _cpu_best(deterministic, arrays) / pixels,
+                _cpu_best(deterministic, drawn) / pixels,
                 monte_carlo / pixels / samples,
                 float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M)))
     finally:
