@@ -16,9 +16,10 @@ rover kernel (:func:`rover_uncertainty_kernel`) does the same with the rover tab
 Draws come from a counter-based generator: a splitmix64 hash of (seed, realisation, grid
 row, grid column, input) gives each draw, so a pixel's realisations are the same whatever
 the block size, the engine or the number of threads. Normal deviates are Box-Muller
-pairs (depth and density from one, slope from another), with the vectorisable
-:func:`~snowmap.physics.elementary.log`, ``cos`` and ``sin`` (with glibc's log a deviate
-took 1.6x as long, measured).
+pairs (depth and density from one, slope from another), in branch-free arithmetic that
+vectorises: a logarithm and a quarter-turn sine and cosine to about 1e-9, not to the
+last bit as in :mod:`snowmap.physics.elementary` (the three deviates of a pixel took
+10.6 ns with those, 6 ns now, on one thread, measured).
 
 Speed percentiles are over ALL realisations, a NOGO realisation counting as 0 km/h:
 ``speed_p10`` is the speed the vehicle reaches or beats in 90 % of the realisations (0
@@ -51,7 +52,7 @@ from snowmap.catalogue import CONFIDENT_GO, CONFIDENT_NOGO
 from snowmap.codes import NOGO_NODATA, REASON_GO, SINKAGE_BOUNDED
 from snowmap.errors import UserError
 from snowmap.kernels.nrmm import KEPT_FLAG_FIELDS, KEPT_FLOAT_FIELDS, _base_fields, _base_row, kept_with_chains
-from snowmap.physics.elementary import cos, exp, log, sin
+from snowmap.physics.elementary import SQRT_HALF_BITS, _bits, _from_bits, exp
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
@@ -81,7 +82,8 @@ _HIGH_SLIP = KEPT_FLOAT_FIELDS.index("high_slip_traction_n")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
-_TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
+_LN2 = math.log(2.0)
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -113,14 +115,52 @@ def pixel_key(key, column):
 
 
 @njit(cache=True, nogil=True, inline='always')
+def _minus_two_log(u):
+    """-2 ln(u) for a uniform deviate u of :func:`_uniform32`, to about 1e-9 relative:
+    elementary.log's reduction (u = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
+    s = (m - 1) / (m + 1), |s| <= 0.172) with the series to s^9 (remainder
+    s^10 / 11 < 2e-9), which is all a deviate needs; u is a normal number below 1, so
+    there are no special cases."""
+    bits = _bits(u)
+    e = (bits - SQRT_HALF_BITS) >> 52
+    m = _from_bits(bits - (e << 52))
+    s = (m - 1.0) / (m + 1.0)
+    s2 = s * s
+    series = 1.0 + s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0))))
+    return -2.0 * (float(e) * _LN2 + 2.0 * s * series)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _unit_circle(bits):
+    """(cos theta, sin theta) of a uniform angle theta from 32 bits, to about 2e-9: the
+    top two bits pick the quarter turn q, the other 30 the offset r in (-pi/4, pi/4)
+    (theta = q pi/2 + r), whose cosine and sine are their Taylor series to r^10 and r^9
+    (remainders below 1.2e-10 and 1.8e-9); no range reduction."""
+    quarter = (bits >> np.uint64(30)) & np.uint64(3)
+    r = ((np.float64(np.int64(bits & np.uint64(0x3FFFFFFF))) + 0.5) * (1.0 / 1073741824.0)
+         - 0.5) * _HALF_PI
+    r2 = r * r
+    c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (
+        1.0 / 40320.0 + r2 * (-1.0 / 3628800.0)))))
+    s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (
+        1.0 / 362880.0)))))
+    # Rotated by q quarter turns: (c, s), (-s, c), (-c, -s), (s, -c).
+    odd = (quarter & np.uint64(1)) != 0
+    x, y = (-s, c) if odd else (c, s)
+    return (-x, -y) if quarter >= np.uint64(2) else (x, y)
+
+
+@njit(cache=True, nogil=True, inline='always')
 def normal_pair(pixel, stream):
     """Two independent standard normal deviates for (pixel key, stream): Box-Muller
-    (R cos theta, R sin theta) on the two 32-bit halves of one hash. 32 bits bound the
-    deviates to |z| < 6.7 (a tail of 2e-11), which no map of probabilities resolves."""
+    (R cos theta, R sin theta) on the two 32-bit halves of one hash, R = sqrt(-2 ln u)
+    from the high half, theta from the low one (:func:`_unit_circle`). 32 bits bound the
+    deviates to |z| < 6.7 (a tail of 2e-11), which no map of probabilities resolves; the
+    transform is exact to about 1e-8, which no input error resolves."""
     h = _mix(pixel + np.uint64(stream))
-    radius = math.sqrt(-2.0 * log(_uniform32(h >> np.uint64(32))))
-    angle = _TWO_PI * (_uniform32(h) - 0.5)
-    return radius * cos(angle), radius * sin(angle)
+    radius = math.sqrt(_minus_two_log(_uniform32(h >> np.uint64(32))))
+    x, y = _unit_circle(h)
+    return radius * x, radius * y
 
 
 @njit(cache=True, nogil=True)
