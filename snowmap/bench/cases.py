@@ -858,6 +858,9 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
     costs = _realisation_costs()
     scenario, output = _scene(work, side)
     samples = ("--samples", str(UNCERTAINTY_SAMPLES), "--seed", "1")
+    # Each run once untimed first: a first run compiles (or loads) kernels the benchmark
+    # process has not, which would weigh on the deterministic run's time alone.
+    run_map(scenario, output, "--samples", "1")
     deterministic = run_map(scenario, output)
     cogs = {"deterministic": len(list(Path(output).glob("*.tif")))}
     monte_carlo = run_map(scenario, output, *samples)
