@@ -18,7 +18,10 @@ from snowmap.engine.job import Job
 from snowmap.engine.run import run_scenario
 from snowmap.families import load_model
 from snowmap.kernels.uncertainty import (
+    _minus_two_log,
     _sort_columns,
+    _uniform32,
+    _unit_circle,
     input_deviates,
     merge_exchange_network,
     model_multipliers,
@@ -118,6 +121,31 @@ def test_normal_deviates_are_standard_normal_pairs():
         assert abs(z.mean()) < tol and abs(z.std() - 1.0) < tol / math.sqrt(2)
         assert abs(np.mean(z < -1.0) - norm.cdf(-1.0)) < tol * math.sqrt(0.16 * 0.84)
     assert abs(np.corrcoef(pairs.T)[0, 1]) < tol
+
+
+@numba.njit
+def _transforms(bits):
+    out = np.empty((bits.size, 4))
+    for j in range(bits.size):
+        u = _uniform32(bits[j])
+        out[j, 0], out[j, 1] = u, _minus_two_log(u)
+        out[j, 2], out[j, 3] = _unit_circle(bits[j])
+    return out
+
+
+def test_box_muller_transforms_are_as_accurate_as_their_docstrings_say():
+    # Every 32-bit pattern's extremes and quarter-turn edges, and a spread between.
+    edges = [0, 1, 2, 2**30 - 1, 2**30, 2**31 - 1, 2**31, 3 * 2**30, 2**32 - 2, 2**32 - 1]
+    bits = np.concatenate([np.array(edges, np.uint64),
+                           np.random.default_rng(3).integers(0, 2**32, 100_000, dtype=np.uint64)])
+    u, minus_two_log, x, y = _transforms(bits).T
+    assert ((u > 0.0) & (u < 1.0)).all()
+    assert np.allclose(minus_two_log, -2.0 * np.log(u), rtol=2.5e-9, atol=0.0)
+    # The angle: the quarter turn from the top two bits, the offset from the other 30.
+    quarter = (bits >> np.uint64(30)).astype(np.float64)
+    offset = ((bits & np.uint64(2**30 - 1)).astype(np.float64) + 0.5) / 2**30 - 0.5
+    theta = (quarter + offset) * (math.pi / 2.0)
+    assert np.abs(x - np.cos(theta)).max() < 2e-9 and np.abs(y - np.sin(theta)).max() < 2e-9
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 16, 33, 100, 129])
