@@ -285,8 +285,9 @@ def _uncertainty_row(depth_m, density_kg_m3, slope_rad, surface, substrate, mapp
     go = np.empty((n_scen, nx), np.uint8)
     go_count = np.zeros((n_scen, nx), np.int32)
     turn_count = np.zeros(nx, np.int32)
+    columns = field_columns(row, col0, cell_px, nx)
     for r in range(samples):
-        input_deviates(seed, r, row, col0, cell_px, z)
+        _row_deviates(seed, r, row, col0, cell_px, columns, z)
         _perturb(depth_m, density_kg_m3, slope_rad, mapped, z, depth_sd_m, depth_rel_sd,
                  density_sd, slope_sd_rad, d, rho, s)
         _base_row(d, rho, s, surface, substrate, default_surface, default_substrate, model,
@@ -306,8 +307,16 @@ def input_deviates(seed, realisation, row, col0, cell_px, z):
     """The standard normal deviates of the depth, density and slope errors (rows of ``z``)
     of one realisation on grid row ``row``, columns ``col0 ..``: independent per pixel
     when ``cell_px`` <= 1, else the correlated fields of :func:`_field_deviates`."""
+    _row_deviates(seed, realisation, row, col0, cell_px,
+                  field_columns(row, col0, cell_px, z.shape[1]), z)
+
+
+@njit(cache=True, nogil=True)
+def _row_deviates(seed, realisation, row, col0, cell_px, columns, z):
+    """:func:`input_deviates` with the row's :func:`field_columns`, which the kernels
+    compute once for all the realisations of a row."""
     if cell_px > 1.0:
-        _field_deviates(seed, realisation, row, col0, cell_px, z)
+        _field_deviates(seed, realisation, row, col0, cell_px, columns, z)
     else:
         _pixel_deviates(row_key(seed, realisation, row), col0, z)
 
@@ -322,14 +331,40 @@ def _pixel_deviates(key, col0, z):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _field_deviates(seed, realisation, row, col0, cell_px, z):
+def field_columns(row, col0, cell_px, nx):
+    """What the bilinear interpolation of :func:`_field_deviates` takes of each pixel of
+    a row, the same in every realisation: its lattice cell (relative to the row's first),
+    its weight along the row and its scale to unit variance. Empty when ``cell_px`` <= 1
+    (independent deviates)."""
+    n = nx if cell_px > 1.0 else 0
+    cell = np.empty(n, np.int64)
+    weight = np.empty(n)
+    scale = np.empty(n)
+    if n:
+        u = row / cell_px
+        fu = u - math.floor(u)
+        row_var = (1.0 - fu) * (1.0 - fu) + fu * fu
+        b0 = int(math.floor(col0 / cell_px))
+        for j in range(nx):
+            v = (col0 + j) / cell_px
+            b = math.floor(v)
+            fv = v - b
+            cell[j] = int(b) - b0
+            weight[j] = fv
+            scale[j] = 1.0 / math.sqrt(row_var * ((1.0 - fv) * (1.0 - fv) + fv * fv))
+    return cell, weight, scale
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _field_deviates(seed, realisation, row, col0, cell_px, columns, z):
     """Spatially correlated deviates: a standard normal value per input on each node of a
     square lattice of spacing ``cell_px`` pixels aligned on the grid's pixel (0, 0), keyed
     by (seed, realisation, node row, node column) like a pixel's draws, bilinearly
     interpolated to the pixel and divided by the interpolation's standard deviation, so
-    each pixel's deviate is standard normal. Two pixels share the nodes of their cells:
-    correlated within about a cell, independent at two cells apart or more. Each value is
-    a function of the grid position only, not of ``col0``.
+    each pixel's deviate is standard normal (``columns``: :func:`field_columns`). Two
+    pixels share the nodes of their cells: correlated within about a cell, independent at
+    two cells apart or more. Each value is a function of the grid position only, not of
+    ``col0``.
     """
     nx = z.shape[1]
     u = row / cell_px
@@ -349,15 +384,11 @@ def _field_deviates(seed, realisation, row, col0, cell_px, z):
         along[0, k] = (1.0 - fu) * d0 + fu * d1
         along[1, k] = (1.0 - fu) * r0 + fu * r1
         along[2, k] = (1.0 - fu) * s0 + fu * s1
-    row_var = (1.0 - fu) * (1.0 - fu) + fu * fu
+    cell, weight, scale = columns
     for j in range(nx):
-        v = (col0 + j) / cell_px
-        b = math.floor(v)
-        fv = v - b
-        k = int(b) - b0
-        scale = 1.0 / math.sqrt(row_var * ((1.0 - fv) * (1.0 - fv) + fv * fv))
+        k, fv = cell[j], weight[j]
         for f in range(3):
-            z[f, j] = ((1.0 - fv) * along[f, k] + fv * along[f, k + 1]) * scale
+            z[f, j] = ((1.0 - fv) * along[f, k] + fv * along[f, k + 1]) * scale[j]
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -581,8 +612,9 @@ def rover_uncertainty_kernel(depth_m, density_kg_m3, slope_rad, mapped, table, r
     no_p_turn = np.empty((0, 0), np.float32)
     for i in range(ny):
         go_count[:] = 0
+        columns = field_columns(row0 + i, col0, cell_px, nx)
         for r in range(samples):
-            input_deviates(seed, r, row0 + i, col0, cell_px, z)
+            _row_deviates(seed, r, row0 + i, col0, cell_px, columns, z)
             _perturb(depth_m[i], density_kg_m3[i], slope_rad[i], mapped[i], z, depth_sd_m,
                      depth_rel_sd, density_sd, slope_sd_rad, d, rho, s)
             for j in range(nx):
