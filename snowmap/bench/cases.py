@@ -876,6 +876,10 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
     pixels = side * side
     run_px_ns = deterministic.cpu_seconds / pixels * 1e9
     budget_ns = 2.0 * run_px_ns / UNCERTAINTY_SAMPLES  # N realisations in 2x the run
+    # The whole scene's realisations, from the two runs' CPU (its deep pixels reach the
+    # belly solver more often than the strip's).
+    scene_ns = ((monte_carlo.cpu_seconds - deterministic.cpu_seconds)
+                / (UNCERTAINTY_SAMPLES * pixels) * 1e9)
     bench, shallow = costs["bench"], costs["shallow"]
     rows = [f"| {name} ({100 * c.deep_share:.0f} % deeper than 64 cm) | "
             f"{c.deterministic * 1e9:.1f} | {c.deterministic_drawn * 1e9:.1f} | "
@@ -927,7 +931,9 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
         "writing, COGs, figures), so the MC run costs about 1 + N x realisation / "
         f"{run_px_ns:.0f} ns deterministic runs: the goal (3x with N = {UNCERTAINTY_SAMPLES}) "
         f"needs a realisation of <= {budget_ns:.1f} ns per pixel, against "
-        f"{bench.realisation * 1e9:.0f} ns on the bench scene and "
+        f"{bench.realisation * 1e9:.0f} ns on the bench scene's strip, {scene_ns:.0f} ns "
+        "over the whole scene (the two runs' CPU difference per pixel-realisation, both "
+        "threads: deeper snow, where the belly solver runs more often, and the load) and "
         f"{shallow.realisation * 1e9:.0f} ns where the snow is shallow "
         f"(of which {shallow.overhead * 1e9:.0f} ns are the draws).",
     ]
