@@ -797,7 +797,8 @@ def _realisation_costs(strip_rows: int = 64, width: int = 1024,
                        samples: int = UNCERTAINTY_SAMPLES) -> dict[str, RealisationCost]:
     """In this process on one thread, on a strip of the bench scene and of its shallow
     version: the CPU per pixel of the deterministic kernel and of a realisation (``samples``
-    of them, best of three), which predict what N realisations cost against the kernel."""
+    of them, best of three), which predict what N realisations cost against the kernel.
+    The strip is 8 bands of rows spread over 2048 rows, so its depths are the scene's."""
     from snowmap.families import load_model
     from snowmap.kernels.uncertainty import _perturb, input_deviates, run_uncertainty_block
     from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
@@ -811,7 +812,9 @@ def _realisation_costs(strip_rows: int = 64, width: int = 1024,
     costs = {}
     try:
         for name, cap in (("shallow", SHALLOW_DEPTH_M), ("bench", math.inf)):
-            values = scenes.fields(0, 0, strip_rows, width)
+            bands = [scenes.fields(row, 0, strip_rows // 8, width)
+                     for row in range(0, 2048, 256)]
+            values = {k: np.concatenate([b[k] for b in bands]) for k in bands[0]}
             shape = values["depth"].shape
             arrays = {"depth_m": np.minimum(values["depth"], cap).astype(np.float64),
                       "density_kg_m3": values["density"].astype(np.float64),
@@ -911,7 +914,8 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
         "and the COG conversions at the end, as in the deterministic run.",
         "",
         "What a realisation costs, CPU per pixel on one thread in the benchmark process, on a "
-        "64 x 1024 strip of the scene (best of 3) and of the same strip with the depth capped "
+        "64 x 1024 strip of the scene (8 bands of 8 rows, 256 rows apart: the scene's depths; "
+        "best of 3) and of the same strip with the depth capped "
         f"at {100 * SHALLOW_DEPTH_M:.0f} cm (no deep-snow physics even with the drawn depth "
         "errors), against the deterministic kernel (both chain scenarios) on the strip and on "
         "one realisation's drawn inputs:",
