@@ -926,9 +926,10 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
         *rows,
         "",
         "A realisation is the deterministic kernel's work on its drawn inputs (one base pass "
-        "per pixel shared by the two chain passes) plus its three normal deviates (two "
-        "counter-based hashes and two Box-Muller transforms, the column 'beyond the physics'); "
-        "the P(GO) counts and the sorting network of the percentiles add little. Every "
+        "per pixel shared by the two chain passes) plus the column 'beyond the physics': its "
+        "three normal deviates (two counter-based hashes and two Box-Muller transforms, about "
+        "6 ns), its share of the sorting network of the percentiles (about 2 ns per chain "
+        "scenario at N = 100) and the P(GO) counts (under 1 ns), measured apart. Every "
         "realisation moves the depth and density of every pixel, so the deep-snow physics "
         "(the bounded sinkage's quadrature, the belly solver) reruns on the deep pixels each "
         f"time. The run's own CPU is {run_px_ns:.0f} ns per pixel (reading, slope, kernel, "
@@ -939,7 +940,7 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
         "over the whole scene (the two runs' CPU difference per pixel-realisation, both "
         "threads: deeper snow, where the belly solver runs more often, and the load) and "
         f"{shallow.realisation * 1e9:.0f} ns where the snow is shallow "
-        f"(of which {shallow.overhead * 1e9:.0f} ns are the draws).",
+        f"({shallow.overhead * 1e9:.0f} ns of them beyond the physics).",
     ]
     return Section(f"Monte Carlo: {UNCERTAINTY_SAMPLES} realisations at {side}^2 against the "
                    "deterministic run", f"{monte_carlo.seconds:.1f} s = {ratio:.2f}x "
