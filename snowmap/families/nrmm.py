@@ -60,7 +60,7 @@ class NrmmFamily(ModelFamily):
     reasons = NRMM_REASONS
     validity_bits = tuple((bit, name) for name, bit in BITS.items())
     products = kernel.PRODUCTS + (OUT_OF_RANGE,)
-    map_kernel = kernel.map_kernel(MODELS["updated"], SINKAGES["bounded"])
+    map_kernel = kernel.MAP_KERNEL
     scenario_fields = {"chains": "both", "model": "updated", "sinkage": "bounded",
                        "surface": "undisturbed", "substrate": "soil"}
     title_words = " NRMM snow"

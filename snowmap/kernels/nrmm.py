@@ -16,8 +16,6 @@ Conventions for the output blocks (:data:`FLOAT_PRODUCTS`, :data:`CODE_PRODUCTS`
 
 from __future__ import annotations
 
-import functools
-
 import numba
 import numpy as np
 from numba import njit
@@ -71,9 +69,8 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     Per pixel :func:`~snowmap.physics.nrmm.model.nrmm_base` runs once and
     :func:`~snowmap.physics.nrmm.model.nrmm_with_chains` once per scenario, which is
     ``nrmm_point`` for each, to the last bit (an unknown model code makes every pixel that
-    is not nodata invalid input, as ``nrmm_point`` does). The numba kernel behind it,
-    :func:`map_kernel` of the model and sinkage code, is compiled vectorised
-    (:func:`~snowmap.physics.vectorise.compile_vectorised`).
+    is not nodata invalid input, as ``nrmm_point`` does). The numba kernel behind it is
+    compiled vectorised (:func:`~snowmap.physics.vectorise.compile_vectorised`).
 
     Parameters
     ----------
@@ -95,50 +92,34 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     sinkage : int
         ``codes.SINKAGE_*``, the deep-snow sinkage of the updated model.
     """
-    kernel = map_kernel(model, sinkage)
-    args = (depth_m, density_kg_m3, slope_rad, surface, substrate, np.int64(default_surface),
-            np.int64(default_substrate), chains, vehicle, floats, codes)
+    args = (depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+            default_substrate, chains, model, vehicle, floats, codes, sinkage)
     threads = min(numba.get_num_threads(), depth_m.shape[0])
-    compile_vectorised(kernel, args + (0, 1))
+    compile_vectorised(_nrmm_kernel, args + (0, 1))
     if threads <= 1:
-        kernel(*args, 0, 1)
+        _nrmm_kernel(*args, 0, 1)
         return
     # Every threads-th row per thread; the kernel releases the GIL.
-    for done in [thread_pool().submit(kernel, *args, first, threads) for first in range(threads)]:
+    for done in [thread_pool().submit(_nrmm_kernel, *args, first, threads) for first in range(threads)]:
         done.result()
 
-
-def map_kernel(model, sinkage):
-    """The numba kernel of :func:`nrmm_kernel` for a model and a sinkage code (``codes``):
-    the one dispatcher a map of them compiles, and whose numba cache entry tells whether a
-    first map will (``NrmmFamily.map_kernel``)."""
-    known = (model in (MODEL_UPDATED, MODEL_LEGACY)
-             and sinkage in (SINKAGE_BOUNDED, SINKAGE_UNBOUNDED, SINKAGE_FITTED))
-    # Every unknown code maps to invalid input alike: one kernel serves them all.
-    return _kernel_for(int(model), int(sinkage)) if known else _kernel_for(-1, -1)
 
 
 # Threads of Python's, as the rover kernel's, not numba's prange: a parallel loop compiles
 # the whole kernel twice more (its gufunc and its caller), which was about a fifth of the
 # map kernels' first compile (24 -> 21 s CPU without, measured).
-@functools.cache
-def _kernel_for(model, sinkage):
-    """The kernel of :func:`map_kernel`, compiled with ``model`` and ``sinkage`` as
-    constants: numba then types and compiles only the passes and the physics of that model
-    and code (one kernel for both models compiled each one's, measured: ...)."""
-    @njit(cache=True, nogil=True)
-    def kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-               default_substrate, chains, vehicle, floats, codes, first, step):
-        """Rows ``first``, ``first + step``, ... of :func:`nrmm_kernel`."""
-        ny, nx = depth_m.shape
-        absent = np.full(nx, -1, np.int8)  # the row of an absent class raster
-        for i in range(first, ny, step):
-            _nrmm_row(depth_m[i], density_kg_m3[i], slope_rad[i],
-                      surface[i] if surface.size else absent,
-                      substrate[i] if substrate.size else absent,
-                      default_surface, default_substrate, chains, model, vehicle, floats,
-                      codes, i, sinkage)
-    return kernel
+@njit(cache=True, nogil=True)
+def _nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
+                 default_substrate, chains, model, vehicle, floats, codes, sinkage, first, step):
+    """The numba kernel of :func:`nrmm_kernel`: rows ``first``, ``first + step``, ..."""
+    ny, nx = depth_m.shape
+    absent = np.full(nx, -1, np.int8)  # the row of an absent class raster
+    for i in range(first, ny, step):
+        _nrmm_row(depth_m[i], density_kg_m3[i], slope_rad[i],
+                  surface[i] if surface.size else absent,
+                  substrate[i] if substrate.size else absent,
+                  default_surface, default_substrate, chains, model, vehicle, floats, codes, i,
+                  sinkage)
 
 
 # What the base pass of a row tells its scenario passes about a pixel, and its row in the
@@ -418,3 +399,6 @@ def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
     names = [p.name for p in PRODUCTS]
     return [dict(zip(names, (*f, *c))) for f, c in zip(floats, codes)]
 
+
+# The dispatcher a first map compiles (its numba cache entry says whether it will).
+MAP_KERNEL = _nrmm_kernel
