@@ -24,6 +24,7 @@ from snowmap.bench.rover_scipy import rover_pull_scipy
 from snowmap.catalogue import COMPARISON_SPEED, output_name
 from snowmap.codes import (
     MODEL_UPDATED,
+    NOGO_NODATA,
     REASON_GO,
     REASON_TORQUE,
     REASON_TRACTION,
@@ -38,7 +39,7 @@ from snowmap.io.prepare import CLASS_ABSENT
 from snowmap.io.read import Grid, open_scene
 from snowmap.io.slope import slope_horn
 from snowmap.io.write import OutputSet
-from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel
+from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel, run_nrmm_block
 from snowmap.kernels.rover import run_rover_block
 from snowmap.physics.vectorise import VECTOR_WIDTH
 from snowmap.physics.wheel.rover import build_rover_table, rover_point
@@ -229,7 +230,7 @@ def floor_inputs(scenario_path: Path, reference: Path) -> FloorInputs:
     """The run's windows and product values, loaded from the finished run in ``reference``."""
     scenario = load_scenario(scenario_path)
     job = Job.for_run(*resolve_model(scenario))
-    specs = {job.output_names()[key]: p.spec(key[1]) for key, p in job.outputs().items()}
+    specs = job.specs()
     block = scenario.block_size
     with rasterio.open(scenario.inputs.depth) as ds:
         grid = Grid(ds.crs, ds.transform, ds.width, ds.height)
@@ -537,6 +538,10 @@ def rover_map() -> Section:
     depth, density, slope = arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"]
     out = run_rover_block(depth, density, slope, table)  # compiles or loads the numba cache
     seconds = best_of(3, run_rover_block, depth, density, slope, table)
+    # CPU time of one map, summed over its threads: what a loaded machine inflates least.
+    cpu = time.process_time()
+    run_rover_block(depth, density, slope, table)
+    cpu_us = (time.process_time() - cpu) / pixels * 1e6
     margin, reason = out["tow_margin"].ravel(), out["reason"].ravel()
     rate = pixels / seconds / 1e6
 
@@ -592,6 +597,8 @@ def rover_map() -> Section:
         "| method | throughput | vs scipy |",
         "|---|---|---|",
         f"| table map, {threads} threads | {rate:.2f} Mpx/s | {rate * 1e6 / scipy_rate:,.0f}x |",
+        f"| table map, CPU time per pixel (all threads) | {cpu_us:.2f} us: {2 / cpu_us:.2f} Mpx/s on 2 idle cores "
+        f"| |",
         f"| direct numba solve per pixel (`rover_point`), 1 thread | {direct_rate:,.0f} px/s | {direct_rate / scipy_rate:,.0f}x |",
         f"| direct scipy solve per pixel (`snowmap/bench/rover_scipy.py`: brentq + quad), 1 thread | {scipy_rate:,.0f} px/s | 1x |",
         "",
@@ -618,7 +625,8 @@ def rover_map() -> Section:
     if worst_pixel is not None:
         lines.append("The worst pixel: depth {:.3f} m, density {:.1f} kg/m^3, slope {:.2f} deg; "
                      "direct pull {:.1f} N, table {:.1f} N.".format(*worst_pixel))
-    return Section("Rover (rigid-wheel) map", f"{rate:.2f} Mpx/s, pull error <= {worst_rel:.2%}",
+    return Section("Rover (rigid-wheel) map",
+                   f"{rate:.2f} Mpx/s ({cpu_us:.2f} us CPU per pixel), pull error <= {worst_rel:.2%}",
                    ">= 1 Mpx/s on 2 cores, <= 0.5 % drawbar pull", verdict,
                    f"{BENCH} --only rover", lines)
 
@@ -681,23 +689,27 @@ def route_travel_time(work: Path) -> Section:
         per_px = max(r.peak_rss_bytes for r, _ in runs[side].values()) / (side * side)
     ratios = {side: r["snowmap"][1]["seconds"] / r["bare"][1]["seconds"] for side, r in runs.items()}
     cpu_ratios = {side: r["snowmap"][1]["cpu_s"] / r["bare"][1]["cpu_s"] for side, r in runs.items()}
-    worst = max(ratios.values())
-    verdict = "met" if worst <= ROUTE_GOAL else f"missed: {worst:.2f}x the bare search, goal {ROUTE_GOAL}x"
-    verdict += f" (CPU time: {max(cpu_ratios.values()):.2f}x)"
+    worst, worst_cpu = max(ratios.values()), max(cpu_ratios.values())
+    verdict = ("met" if max(worst, worst_cpu) <= ROUTE_GOAL
+               else f"missed: {worst:.2f}x the bare search, goal {ROUTE_GOAL}x")
+    verdict += f" (CPU time: {worst_cpu:.2f}x)"
     if skipped:
         verdict += "; " + ", ".join(f"{s}^2 not run (needs ~{n / GIB:.1f} GiB, {a / GIB:.1f} GiB available)"
                                     for s, (n, a) in skipped.items())
     lines = [
-        "Least travel time from one pixel to every pixel of a synthetic map-like scene (the DEM "
-        "of `snowmap/bench/scenes.py` and its Horn slope; a resistance growing with snow load and "
-        "grade; the HEMTT's power-limited speed; NOGO where the snow is deep or the resistance "
-        "high), then the route to the far end of the largest GO region, each size and method in "
-        "a process of its own (`snowmap/bench/route_child.py`). `snowmap` times what "
-        "`snowmap route` does per chain scenario once the rasters are read: the direction-"
+        "Least travel time from one pixel to every pixel of two synthetic map-like scenes, "
+        "without and with chains (the DEM of `snowmap/bench/scenes.py` and its Horn slope; a "
+        "resistance growing with snow load and grade, plus 0.012 W with chains; the HEMTT's "
+        "power-limited speed; NOGO where the snow is deep or the resistance above 0.6 W, 0.7 W "
+        "with chains, so chains add GO pixels), then the route to the far end of the largest GO "
+        "region; each size and method in a process of its own (`snowmap/bench/route_child.py`) "
+        "that does both chain scenarios one after the other, the times summed. `snowmap` times "
+        "what `snowmap route` does once the rasters are read: per scenario the direction-"
         "dependent move graph (`snowmap.routes.cost.move_graph`: 8 moves per pixel, each costing "
-        "its ground length over the speed along its own grade), scipy's Dijkstra from the start "
-        "with predecessors, the route's trace and statistics, and the float32 travel-time raster. "
-        "`bare` is the library call alone on the same graph (built untimed): "
+        "its ground length over the speed along its own grade; both scenarios' graphs built into "
+        "the same `GraphBuffers`), scipy's Dijkstra from the start with predecessors, the "
+        "route's trace and statistics, and the float32 travel-time raster. "
+        "`bare` is the library call alone on each scenario's graph (built untimed): "
         "`scipy.sparse.csgraph.dijkstra(graph, directed=True, indices=start, "
         "return_predecessors=True)`, which includes its input check, its distance and predecessor "
         "arrays and the search (single-threaded; the graph build runs on every core). "
@@ -705,9 +717,9 @@ def route_travel_time(work: Path) -> Section:
         "the problem `MCP_Geometric` (scikit-image's search on the isotropic cost array, "
         "`find_costs` from the same start) solves: it cannot take direction-dependent costs.",
         "",
-        "| scene | method | time [s] | vs bare | CPU [s] | CPU vs bare | peak RSS [MiB] | bytes/px "
-        "| route time [h] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scene | method (both chain scenarios) | time [s] | vs bare | CPU [s] | CPU vs bare "
+        "| system [s] | peak RSS [MiB] | bytes/px | route time [h], without / with chains |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for side, r in runs.items():
         bare = r["bare"][1]["seconds"]
@@ -716,41 +728,58 @@ def route_travel_time(work: Path) -> Section:
                             ("isotropic", "snowmap isotropic (graph + search)"),
                             ("mcp", "`skimage.graph.MCP_Geometric`, isotropic")):
             child, result = r[mode]
+            times = " / ".join(f"{s['time_h']:.3f}" for s in result["scenarios"])
             lines.append(f"| {side} x {side} | {label} | {result['seconds']:.2f} | "
                          f"{result['seconds'] / bare:.2f}x | {result['cpu_s']:.2f} | "
                          f"{result['cpu_s'] / r['bare'][1]['cpu_s']:.2f}x | "
-                         f"{child.peak_rss_bytes / 2**20:.0f} | "
-                         f"{child.peak_rss_bytes / side / side:.0f} | {result['time_h']:.3f} |")
+                         f"{result['sys_s']:.2f} | {child.peak_rss_bytes / 2**20:.0f} | "
+                         f"{child.peak_rss_bytes / side / side:.0f} | {times} |")
     lines.append("")
     for side, r in runs.items():
-        s = r["snowmap"][1]
-        lines.append(f"{side}^2 breakdown of `snowmap`: graph {s['graph_s']:.2f} s, search "
-                     f"{s['search_s']:.2f} s, route {s['route_s']:.2f} s, raster {s['raster_s']:.2f} s; "
-                     f"{s['reached']:.0%} of the pixels reached; the graph holds "
-                     f"{s['graph_bytes'] / side / side:.0f} B/px and took {s['graph_cpu_s']:.2f} s "
-                     f"of CPU time (all threads: user {s['graph_user_s']:.2f} s, system "
-                     f"{s['graph_sys_s']:.2f} s). `isotropic`: graph "
-                     f"{r['isotropic'][1]['graph_s']:.2f} s of {r['isotropic'][1]['seconds']:.2f} s, "
-                     f"{r['isotropic'][1]['seconds'] / r['mcp'][1]['seconds']:.2f}x `MCP_Geometric`.")
+        for name, s in zip(("without chains", "with chains"), r["snowmap"][1]["scenarios"]):
+            lines.append(f"{side}^2 `snowmap` {name}: graph {s['graph_s']:.2f} s, search "
+                         f"{s['search_s']:.2f} s, route {s['route_s']:.2f} s, raster "
+                         f"{s['raster_s']:.2f} s; {s['reached']:.0%} of the pixels reached; "
+                         f"the graph holds {s['graph_bytes'] / side / side:.0f} B/px and took "
+                         f"{s['graph_cpu_s']:.2f} s of CPU time (all threads: user "
+                         f"{s['graph_user_s']:.2f} s, system {s['graph_sys_s']:.2f} s), the "
+                         f"search {s['search_cpu_s']:.2f} s.")
+        own = r["snowmap"][1]
+        calls = [sum(x[key] for x in own["scenarios"]) for key in ("search_s", "search_cpu_s")]
+        lines.append(f"{side}^2 `snowmap` against its own library calls (the same `dijkstra` call "
+                     "on the same graphs in the same process, so that a busy spell of the machine "
+                     f"hits both alike): {own['seconds']:.2f} s for {calls[0]:.2f} s in the calls, "
+                     f"{own['seconds'] / calls[0]:.2f}x; CPU time {own['cpu_s']:.2f} s for "
+                     f"{calls[1]:.2f} s, {own['cpu_s'] / calls[1]:.2f}x.")
+        iso = r["isotropic"][1]
+        lines.append(f"{side}^2 `isotropic`: graphs {sum(s['graph_s'] for s in iso['scenarios']):.2f} s "
+                     f"of {iso['seconds']:.2f} s, {iso['seconds'] / r['mcp'][1]['seconds']:.2f}x "
+                     "`MCP_Geometric`.")
     lines += [
         "",
-        "What `snowmap` adds to the bare call is the graph build (the route and the raster are "
-        "small): a count pass, the row pointers and a fill pass written straight into scipy's CSR "
-        "arrays, on every core. Its system time is the kernel supplying the graph's fresh memory "
-        "pages (the kernels make no system calls); the bare call pays the same for its own arrays. "
+        "What `snowmap` adds to the bare calls is the graph builds (the routes and the rasters "
+        "are small): a count pass, the row pointers and a fill pass written straight into scipy's "
+        "CSR arrays, on every core. The second scenario's graph is built into the first one's "
+        "memory (`GraphBuffers`): fresh memory pages are what cost most here, because this "
+        "machine is a virtual machine whose host takes back memory freed for a few seconds "
+        "(free page reporting), and the first touch of such a page costs about 1.4-1.6 s of system "
+        "time per GB in 4 KiB pages, 2.0-2.4 s in huge pages (measured; the graph's buffers use "
+        "4 KiB pages), against some 0.3 s per GB once the guest has it. The first graph pays that "
+        "for its 12 bytes per move; the bare call pays it only for its own arrays (distances, "
+        "predecessors, its heap). "
         "The wall-time ratios depend on how much of the two cores the other processes left to the "
         "parallel graph build against the single-threaded search; the CPU-time ratios less so.",
         "",
-        "Peak RSS is the whole process: the scene's four float32 rasters (16 B/px), the graph "
-        "(12 B per possible move, float64 time and int32 target, and a 4 B row pointer per pixel; "
-        "the moves of NOGO and nodata pixels are not stored; scipy's Dijkstra takes float64 "
-        "weights and int32 indices only, anything else it copies), Dijkstra's own arrays "
-        "(distances, predecessors and a Fibonacci heap node per pixel) and the travel-time raster. "
-        "A few GiB hold about "
+        "Peak RSS is the whole process: the two scenes' float32 rasters (speed and resistance "
+        "each, a shared DEM and slope: 24 B/px), the graph (12 B per possible move, float64 time "
+        "and int32 target, and a 4 B row pointer per pixel; the moves of NOGO and nodata pixels "
+        "are not stored; scipy's Dijkstra takes float64 weights and int32 indices only, anything "
+        "else it copies), Dijkstra's own arrays and the travel-time rasters. A few GiB hold about "
         f"{(3 * GIB / per_px / 1e6) if per_px else float('nan'):.0f} Mpx (3 GiB at the bytes/px "
         "measured above). Larger regions: `snowmap route --corridor-km KM` searches only the "
         "bounding box of the points with a margin of KM (graph, search and memory scale with the "
-        "corridor, not the map), or route on maps coarsened 2x (4x fewer pixels).",
+        "corridor, not the map), or route a run made on inputs resampled to twice the pixel size "
+        "(`gdalwarp -tr`: a quarter of the pixels and of the memory).",
     ]
     measured = ", ".join(f"{side}^2: {ratios[side]:.2f}x bare ({cpu_ratios[side]:.2f}x CPU), "
                          f"{runs[side]['snowmap'][0].peak_rss_bytes / GIB:.1f} GiB"
@@ -759,45 +788,110 @@ def route_travel_time(work: Path) -> Section:
                    f"<= {ROUTE_GOAL}x the bare search", verdict, f"{BENCH} --only route", lines)
 
 
-def _realisation_cost(strip_rows: int = 128, width: int = 1024, samples: int = 10):
-    """In one process, on a strip of the bench scene: seconds of the deterministic kernel
-    (both chain scenarios) and of one Monte Carlo realisation, best of three, and the
-    share of the strip's pixels deeper than the fitted 64 cm (the bounded sinkage's
-    quadrature runs there), which bound what N realisations cost."""
+# The strips of figure 7's cost per pixel-realisation: the bench scene, and the same with
+# the depth capped at 30 cm, where the deep-snow physics (deeper than the fitted 64 cm)
+# runs on no pixel even with the drawn depth errors (3 sigma of the default 10 cm).
+SHALLOW_DEPTH_M = 0.30
+
+
+@dataclass
+class RealisationCost:
+    """CPU seconds per pixel on one thread (figure 7): the deterministic kernel (both
+    chain scenarios) on the scene and on one realisation's drawn inputs, and one
+    Monte Carlo realisation; the share of pixels deeper than the fitted 64 cm."""
+
+    deterministic: float
+    deterministic_drawn: float
+    realisation: float
+    deep_share: float
+
+    @property
+    def overhead(self) -> float:
+        """What a realisation costs beyond the deterministic physics of its inputs."""
+        return self.realisation - self.deterministic_drawn
+
+
+def _cpu_best(func, *args, repeats: int = 3) -> float:
+    func(*args)  # compiled
+    best = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        func(*args)
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def _realisation_costs(strip_rows: int = 64, width: int = 1024,
+                       samples: int = UNCERTAINTY_SAMPLES) -> dict[str, RealisationCost]:
+    """In this process on one thread, on a strip of the bench scene and of its shallow
+    version: the CPU per pixel of the deterministic kernel and of a realisation (``samples``
+    of them, best of three), which predict what N realisations cost against the kernel.
+    The strip is 8 bands of rows spread over 2048 rows, so its depths are the scene's."""
     from snowmap.families import load_model
+    from snowmap.kernels.uncertainty import _perturb, input_deviates, run_uncertainty_block
     from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
     from snowmap.scenario import Uncertainty
 
-    values = scenes.fields(0, 0, strip_rows, width)
-    shape = values["depth"].shape
-    arrays = {"depth_m": values["depth"].astype(np.float64),
-              "density_kg_m3": values["density"].astype(np.float64),
-              "slope_rad": np.zeros(shape), "surface": np.full(shape, CLASS_ABSENT, np.int8),
-              "substrate": np.full(shape, CLASS_ABSENT, np.int8), "origin": (0, 0),
-              "pixel_m": scenes.PIXEL_M}
     family, record = load_model(VEHICLE)
-    settings = family.settings({}, "bench", record)
-    deterministic = Job.for_run(family, record, settings)
-    monte_carlo = Job.for_run(family, record, settings,
-                              uncertainty=Uncertainty(samples=samples, seed=1))
-    seconds = {}
-    for name, job in (("deterministic", deterministic), ("monte_carlo", monte_carlo)):
-        job.compute(arrays)  # compiled
-        best = math.inf
-        for _ in range(3):
-            start = time.perf_counter()
-            job.compute(arrays)
-            best = min(best, time.perf_counter() - start)
-        seconds[name] = best
-    deep = float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M))
-    return seconds["deterministic"], seconds["monte_carlo"] / samples, deep
+    model = Job.for_run(family, record, family.settings({}, "bench", record)).model
+    uncertainty = Uncertainty(samples=samples, seed=1)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    costs = {}
+    try:
+        for name, cap in (("shallow", SHALLOW_DEPTH_M), ("bench", math.inf)):
+            bands = [scenes.fields(row, 0, strip_rows // 8, width)
+                     for row in range(0, 2048, 256)]
+            values = {k: np.concatenate([b[k] for b in bands]) for k in bands[0]}
+            shape = values["depth"].shape
+            arrays = {"depth_m": np.minimum(values["depth"], cap).astype(np.float64),
+                      "density_kg_m3": values["density"].astype(np.float64),
+                      "slope_rad": np.zeros(shape),
+                      "surface": np.full(shape, CLASS_ABSENT, np.int8),
+                      "substrate": np.full(shape, CLASS_ABSENT, np.int8), "origin": (0, 0),
+                      "pixel_m": scenes.PIXEL_M}
+
+            def deterministic(a):
+                return run_nrmm_block(a["depth_m"], a["density_kg_m3"], a["slope_rad"],
+                                      model.vehicle, [0, 1], model.model, model.surface,
+                                      model.substrate, a["surface"], a["substrate"],
+                                      model.sinkage)[0]["nogo"]
+
+            nogo = deterministic(arrays)
+            # Realisation 0's inputs, as the Monte Carlo kernel draws them.
+            drawn = dict(arrays, depth_m=np.empty(shape), density_kg_m3=np.empty(shape),
+                         slope_rad=np.empty(shape))
+            z = np.empty((3, width))
+            mapped = (nogo != NOGO_NODATA).astype(np.uint8)
+            for i in range(strip_rows):
+                input_deviates(1, 0, i, 0, 0.0, z)
+                _perturb(arrays["depth_m"][i], arrays["density_kg_m3"][i],
+                         arrays["slope_rad"][i], mapped[i], z, uncertainty.depth_sd_m,
+                         uncertainty.depth_rel_sd, uncertainty.density_sd_kg_m3,
+                         math.radians(uncertainty.slope_sd_deg), drawn["depth_m"][i],
+                         drawn["density_kg_m3"][i], drawn["slope_rad"][i])
+            pixels = strip_rows * width
+            monte_carlo = _cpu_best(run_uncertainty_block, arrays, nogo, model.vehicle, [0, 1],
+                                    model.model, model.surface, model.substrate, (0, 0),
+                                    uncertainty, model.sinkage, repeats=2)
+            costs[name] = RealisationCost(
+                _cpu_best(deterministic, arrays) / pixels,
+                _cpu_best(deterministic, drawn) / pixels,
+                monte_carlo / pixels / samples,
+                float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M)))
+    finally:
+        numba.set_num_threads(threads)
+    return costs
 
 
 def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = False) -> Section:
     """Figure 7: `snowmap run --samples 100` against the deterministic run of the same scene."""
-    kernel_s, realisation_s, deep_share = _realisation_cost()
+    costs = _realisation_costs()
     scenario, output = _scene(work, side)
     samples = ("--samples", str(UNCERTAINTY_SAMPLES), "--seed", "1")
+    # Each run once untimed first: a first run compiles (or loads) kernels the benchmark
+    # process has not, which would weigh on the deterministic run's time alone.
+    run_map(scenario, output, "--samples", "1")
     deterministic = run_map(scenario, output)
     cogs = {"deterministic": len(list(Path(output).glob("*.tif")))}
     monte_carlo = run_map(scenario, output, *samples)
@@ -805,44 +899,76 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
     if not keep:
         shutil.rmtree(scenario.parent, ignore_errors=True)
     ratio = monte_carlo.seconds / deterministic.seconds
+    cpu_ratio = monte_carlo.cpu_seconds / deterministic.cpu_seconds
     peak = max(deterministic.peak_rss_bytes, monte_carlo.peak_rss_bytes)
     problems = ([] if ratio <= 3.0 else [f"{ratio:.2f}x the deterministic run, goal 3x"]) + (
         [] if monte_carlo.peak_rss_bytes <= GIB else [f"peak {peak / GIB:.2f} GiB > 1 GiB"])
     verdict = "met" if not problems else "missed: " + "; ".join(problems)
     pixels = side * side
+    run_px_ns = deterministic.cpu_seconds / pixels * 1e9
+    budget_ns = 2.0 * run_px_ns / UNCERTAINTY_SAMPLES  # N realisations in 2x the run
+    # The whole scene's realisations, from the two runs' CPU (its deep pixels reach the
+    # belly solver more often than the strip's).
+    scene_ns = ((monte_carlo.cpu_seconds - deterministic.cpu_seconds)
+                / (UNCERTAINTY_SAMPLES * pixels) * 1e9)
+    bench, shallow = costs["bench"], costs["shallow"]
+    rows = [f"| {name} ({100 * c.deep_share:.0f} % deeper than 64 cm) | "
+            f"{c.deterministic * 1e9:.1f} | {c.deterministic_drawn * 1e9:.1f} | "
+            f"{c.realisation * 1e9:.1f} | {c.realisation / c.deterministic:.2f}x | "
+            f"{c.overhead * 1e9:.1f} |" for name, c in (("bench scene", bench),
+                                                     ("shallow (depth <= 30 cm)", shallow))]
     lines = [
         f"`snowmap run` (block engine, {VEHICLE}, both chain scenarios) on the {side} x {side} "
         f"scene ({pixels / 1e6:.0f} Mpx), deterministic ({cogs['deterministic']} COGs) and with "
         f"`--samples {UNCERTAINTY_SAMPLES}` (the same plus P(GO), speed p10/p50/p90 and "
         f"confidence per scenario and P(chains turn GO): {cogs['monte_carlo']} COGs, and pgo.png), "
-        "one run each, "
-        "one after the other, each a whole process.",
+        "one run each, one after the other, each a whole process. Wall time is inflated by the "
+        "load; CPU time (user + system of the process, both threads) less so.",
         "",
-        "| run | time [s] | Mpx/s | pixel-realisations/s | peak RSS [MiB] |",
-        "|---|---|---|---|---|",
-        f"| deterministic | {deterministic.seconds:.1f} | {pixels / deterministic.seconds / 1e6:.2f} "
-        f"| - | {deterministic.peak_rss_bytes / 2**20:.0f} |",
+        "| run | wall [s] | CPU [s] | Mpx/s (wall) | pixel-realisations/s (wall) | peak RSS [MiB] |",
+        "|---|---|---|---|---|---|",
+        f"| deterministic | {deterministic.seconds:.1f} | {deterministic.cpu_seconds:.1f} | "
+        f"{pixels / deterministic.seconds / 1e6:.2f} | - | "
+        f"{deterministic.peak_rss_bytes / 2**20:.0f} |",
         f"| `--samples {UNCERTAINTY_SAMPLES}` | {monte_carlo.seconds:.1f} | "
-        f"{pixels / monte_carlo.seconds / 1e6:.2f} | "
+        f"{monte_carlo.cpu_seconds:.1f} | {pixels / monte_carlo.seconds / 1e6:.2f} | "
         f"{UNCERTAINTY_SAMPLES * pixels / monte_carlo.seconds / 1e6:.1f} M | "
         f"{monte_carlo.peak_rss_bytes / 2**20:.0f} |",
         "",
-        f"Ratio {ratio:.2f}x. A realisation costs one base pass and two chain passes per pixel "
-        "(the deterministic kernel's work) plus three normal deviates; the sorting network of "
-        "the percentiles is paid once per pixel.",
+        f"Ratio {ratio:.2f}x wall, {cpu_ratio:.2f}x CPU. Memory does not grow with N or the "
+        "raster: a row's realisations are computed together (its N speeds per pixel, "
+        "float32, sorted for the percentiles at the row's end: 2 x N x row width x 4 B per "
+        "thread), so a window holds only its outputs; the run's peak is the figures' drawing "
+        "and the COG conversions at the end, as in the deterministic run.",
         "",
-        "What limits it, measured in the benchmark process on a 128 x 1024 strip of the same "
-        f"scene (best of 3): the deterministic kernel takes {kernel_s * 1e3:.0f} ms "
-        f"({128 * 1024 / kernel_s / 1e6:.2f} Mpx/s) and one realisation {realisation_s * 1e3:.0f} "
-        f"ms ({realisation_s / kernel_s:.2f}x the deterministic kernel). "
-        f"{100 * deep_share:.0f} % of the scene's pixels are deeper than the fitted 64 cm, "
-        "where the bounded sinkage (the deep-snow physics) integrates over the snow column; "
-        "the Monte Carlo repeats that per realisation, since every realisation perturbs the "
-        f"depth and density. So {UNCERTAINTY_SAMPLES} realisations cost about "
-        f"{UNCERTAINTY_SAMPLES * realisation_s / kernel_s:.0f}x the deterministic kernel, "
-        "and the run is kernel-bound: only a cheaper deep-snow sinkage (e.g. tabulated in "
-        "depth and density, as the rover's pull-slip table is) or fewer realisations would "
-        "bring it near the goal; the reading and writing do not grow with N.",
+        "What a realisation costs, CPU per pixel on one thread in the benchmark process, on a "
+        "64 x 1024 strip of the scene (8 bands of 8 rows, 256 rows apart: the scene's depths; "
+        "best of 3) and of the same strip with the depth capped "
+        f"at {100 * SHALLOW_DEPTH_M:.0f} cm (no deep-snow physics even with the drawn depth "
+        "errors), against the deterministic kernel (both chain scenarios) on the strip and on "
+        "one realisation's drawn inputs:",
+        "",
+        "| strip | deterministic [ns/px] | deterministic, drawn inputs [ns/px] | "
+        "realisation [ns/px] | realisation / deterministic | beyond the physics [ns/px] |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+        "A realisation is the deterministic kernel's work on its drawn inputs (one base pass "
+        "per pixel shared by the two chain passes) plus the column 'beyond the physics': its "
+        "three normal deviates (two counter-based hashes and two Box-Muller transforms, about "
+        "6 ns), its share of the sorting network of the percentiles (about 2 ns per chain "
+        "scenario at N = 100) and the P(GO) counts (under 1 ns), measured apart. Every "
+        "realisation moves the depth and density of every pixel, so the deep-snow physics "
+        "(the bounded sinkage's quadrature, the belly solver) reruns on the deep pixels each "
+        f"time. The run's own CPU is {run_px_ns:.0f} ns per pixel (reading, slope, kernel, "
+        "writing, COGs, figures), so the MC run costs about 1 + N x realisation / "
+        f"{run_px_ns:.0f} ns deterministic runs: the goal (3x with N = {UNCERTAINTY_SAMPLES}) "
+        f"needs a realisation of <= {budget_ns:.1f} ns per pixel, against "
+        f"{bench.realisation * 1e9:.0f} ns on the bench scene's strip, {scene_ns:.0f} ns "
+        "over the whole scene (the two runs' CPU difference per pixel-realisation, both "
+        "threads: deeper snow, where the belly solver runs more often, and the load) and "
+        f"{shallow.realisation * 1e9:.0f} ns where the snow is shallow "
+        f"({shallow.overhead * 1e9:.0f} ns of them beyond the physics).",
     ]
     return Section(f"Monte Carlo: {UNCERTAINTY_SAMPLES} realisations at {side}^2 against the "
                    "deterministic run", f"{monte_carlo.seconds:.1f} s = {ratio:.2f}x "

@@ -16,9 +16,10 @@ rover kernel (:func:`rover_uncertainty_kernel`) does the same with the rover tab
 Draws come from a counter-based generator: a splitmix64 hash of (seed, realisation, grid
 row, grid column, input) gives each draw, so a pixel's realisations are the same whatever
 the block size, the engine or the number of threads. Normal deviates are Box-Muller
-pairs (depth and density from one, slope from another), with the vectorisable
-:func:`~snowmap.physics.elementary.log`, ``cos`` and ``sin`` (with glibc's log a deviate
-took 1.6x as long, measured).
+pairs (depth and density from one, slope from another), in branch-free arithmetic that
+vectorises: a logarithm and a quarter-turn sine and cosine to about 1e-9, not to the
+last bit as in :mod:`snowmap.physics.elementary` (the three deviates of a pixel took
+10.6 ns with those, 6 ns now, on one thread, measured).
 
 Speed percentiles are over ALL realisations, a NOGO realisation counting as 0 km/h:
 ``speed_p10`` is the speed the vehicle reaches or beats in 90 % of the realisations (0
@@ -51,7 +52,7 @@ from snowmap.catalogue import CONFIDENT_GO, CONFIDENT_NOGO
 from snowmap.codes import NOGO_NODATA, REASON_GO, SINKAGE_BOUNDED
 from snowmap.errors import UserError
 from snowmap.kernels.nrmm import KEPT_FLAG_FIELDS, KEPT_FLOAT_FIELDS, _base_fields, _base_row, kept_with_chains
-from snowmap.physics.elementary import cos, exp, log, sin
+from snowmap.physics.elementary import SQRT_HALF_BITS, _bits, _from_bits, exp
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
@@ -81,7 +82,8 @@ _HIGH_SLIP = KEPT_FLOAT_FIELDS.index("high_slip_traction_n")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
-_TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
+_LN2 = math.log(2.0)
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -113,14 +115,52 @@ def pixel_key(key, column):
 
 
 @njit(cache=True, nogil=True, inline='always')
+def _minus_two_log(u):
+    """-2 ln(u) for a uniform deviate u of :func:`_uniform32`, to about 1e-9 relative:
+    elementary.log's reduction (u = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
+    s = (m - 1) / (m + 1), |s| <= 0.172) with the series to s^9 (remainder
+    s^10 / 11 < 2e-9), which is all a deviate needs; u is a normal number below 1, so
+    there are no special cases."""
+    bits = _bits(u)
+    e = (bits - SQRT_HALF_BITS) >> 52
+    m = _from_bits(bits - (e << 52))
+    s = (m - 1.0) / (m + 1.0)
+    s2 = s * s
+    series = 1.0 + s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0))))
+    return -2.0 * (float(e) * _LN2 + 2.0 * s * series)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _unit_circle(bits):
+    """(cos theta, sin theta) of a uniform angle theta from 32 bits, to about 2e-9: the
+    top two bits pick the quarter turn q, the other 30 the offset r in (-pi/4, pi/4)
+    (theta = q pi/2 + r), whose cosine and sine are their Taylor series to r^10 and r^9
+    (remainders below 1.2e-10 and 1.8e-9); no range reduction."""
+    quarter = (bits >> np.uint64(30)) & np.uint64(3)
+    r = ((np.float64(np.int64(bits & np.uint64(0x3FFFFFFF))) + 0.5) * (1.0 / 1073741824.0)
+         - 0.5) * _HALF_PI
+    r2 = r * r
+    c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (
+        1.0 / 40320.0 + r2 * (-1.0 / 3628800.0)))))
+    s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (
+        1.0 / 362880.0)))))
+    # Rotated by q quarter turns: (c, s), (-s, c), (-c, -s), (s, -c).
+    odd = (quarter & np.uint64(1)) != 0
+    x, y = (-s, c) if odd else (c, s)
+    return (-x, -y) if quarter >= np.uint64(2) else (x, y)
+
+
+@njit(cache=True, nogil=True, inline='always')
 def normal_pair(pixel, stream):
     """Two independent standard normal deviates for (pixel key, stream): Box-Muller
-    (R cos theta, R sin theta) on the two 32-bit halves of one hash. 32 bits bound the
-    deviates to |z| < 6.7 (a tail of 2e-11), which no map of probabilities resolves."""
+    (R cos theta, R sin theta) on the two 32-bit halves of one hash, R = sqrt(-2 ln u)
+    from the high half, theta from the low one (:func:`_unit_circle`). 32 bits bound the
+    deviates to |z| < 6.7 (a tail of 2e-11), which no map of probabilities resolves; the
+    transform is exact to about 1e-8, which no input error resolves."""
     h = _mix(pixel + np.uint64(stream))
-    radius = math.sqrt(-2.0 * log(_uniform32(h >> np.uint64(32))))
-    angle = _TWO_PI * (_uniform32(h) - 0.5)
-    return radius * cos(angle), radius * sin(angle)
+    radius = math.sqrt(_minus_two_log(_uniform32(h >> np.uint64(32))))
+    x, y = _unit_circle(h)
+    return radius * x, radius * y
 
 
 @njit(cache=True, nogil=True)
@@ -245,8 +285,9 @@ def _uncertainty_row(depth_m, density_kg_m3, slope_rad, surface, substrate, mapp
     go = np.empty((n_scen, nx), np.uint8)
     go_count = np.zeros((n_scen, nx), np.int32)
     turn_count = np.zeros(nx, np.int32)
+    columns = field_columns(row, col0, cell_px, nx)
     for r in range(samples):
-        input_deviates(seed, r, row, col0, cell_px, z)
+        _row_deviates(seed, r, row, col0, cell_px, columns, z)
         _perturb(depth_m, density_kg_m3, slope_rad, mapped, z, depth_sd_m, depth_rel_sd,
                  density_sd, slope_sd_rad, d, rho, s)
         _base_row(d, rho, s, surface, substrate, default_surface, default_substrate, model,
@@ -266,8 +307,16 @@ def input_deviates(seed, realisation, row, col0, cell_px, z):
     """The standard normal deviates of the depth, density and slope errors (rows of ``z``)
     of one realisation on grid row ``row``, columns ``col0 ..``: independent per pixel
     when ``cell_px`` <= 1, else the correlated fields of :func:`_field_deviates`."""
+    _row_deviates(seed, realisation, row, col0, cell_px,
+                  field_columns(row, col0, cell_px, z.shape[1]), z)
+
+
+@njit(cache=True, nogil=True)
+def _row_deviates(seed, realisation, row, col0, cell_px, columns, z):
+    """:func:`input_deviates` with the row's :func:`field_columns`, which the kernels
+    compute once for all the realisations of a row."""
     if cell_px > 1.0:
-        _field_deviates(seed, realisation, row, col0, cell_px, z)
+        _field_deviates(seed, realisation, row, col0, cell_px, columns, z)
     else:
         _pixel_deviates(row_key(seed, realisation, row), col0, z)
 
@@ -282,14 +331,40 @@ def _pixel_deviates(key, col0, z):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _field_deviates(seed, realisation, row, col0, cell_px, z):
+def field_columns(row, col0, cell_px, nx):
+    """What the bilinear interpolation of :func:`_field_deviates` takes of each pixel of
+    a row, the same in every realisation: its lattice cell (relative to the row's first),
+    its weight along the row and its scale to unit variance. Empty when ``cell_px`` <= 1
+    (independent deviates)."""
+    n = nx if cell_px > 1.0 else 0
+    cell = np.empty(n, np.int64)
+    weight = np.empty(n)
+    scale = np.empty(n)
+    if n:
+        u = row / cell_px
+        fu = u - math.floor(u)
+        row_var = (1.0 - fu) * (1.0 - fu) + fu * fu
+        b0 = int(math.floor(col0 / cell_px))
+        for j in range(nx):
+            v = (col0 + j) / cell_px
+            b = math.floor(v)
+            fv = v - b
+            cell[j] = int(b) - b0
+            weight[j] = fv
+            scale[j] = 1.0 / math.sqrt(row_var * ((1.0 - fv) * (1.0 - fv) + fv * fv))
+    return cell, weight, scale
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _field_deviates(seed, realisation, row, col0, cell_px, columns, z):
     """Spatially correlated deviates: a standard normal value per input on each node of a
     square lattice of spacing ``cell_px`` pixels aligned on the grid's pixel (0, 0), keyed
     by (seed, realisation, node row, node column) like a pixel's draws, bilinearly
     interpolated to the pixel and divided by the interpolation's standard deviation, so
-    each pixel's deviate is standard normal. Two pixels share the nodes of their cells:
-    correlated within about a cell, independent at two cells apart or more. Each value is
-    a function of the grid position only, not of ``col0``.
+    each pixel's deviate is standard normal (``columns``: :func:`field_columns`). Two
+    pixels share the nodes of their cells: correlated within about a cell, independent at
+    two cells apart or more. Each value is a function of the grid position only, not of
+    ``col0``.
     """
     nx = z.shape[1]
     u = row / cell_px
@@ -309,15 +384,11 @@ def _field_deviates(seed, realisation, row, col0, cell_px, z):
         along[0, k] = (1.0 - fu) * d0 + fu * d1
         along[1, k] = (1.0 - fu) * r0 + fu * r1
         along[2, k] = (1.0 - fu) * s0 + fu * s1
-    row_var = (1.0 - fu) * (1.0 - fu) + fu * fu
+    cell, weight, scale = columns
     for j in range(nx):
-        v = (col0 + j) / cell_px
-        b = math.floor(v)
-        fv = v - b
-        k = int(b) - b0
-        scale = 1.0 / math.sqrt(row_var * ((1.0 - fv) * (1.0 - fv) + fv * fv))
+        k, fv = cell[j], weight[j]
         for f in range(3):
-            z[f, j] = ((1.0 - fv) * along[f, k] + fv * along[f, k + 1]) * scale
+            z[f, j] = ((1.0 - fv) * along[f, k] + fv * along[f, k + 1]) * scale[j]
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -541,8 +612,9 @@ def rover_uncertainty_kernel(depth_m, density_kg_m3, slope_rad, mapped, table, r
     no_p_turn = np.empty((0, 0), np.float32)
     for i in range(ny):
         go_count[:] = 0
+        columns = field_columns(row0 + i, col0, cell_px, nx)
         for r in range(samples):
-            input_deviates(seed, r, row0 + i, col0, cell_px, z)
+            _row_deviates(seed, r, row0 + i, col0, cell_px, columns, z)
             _perturb(depth_m[i], density_kg_m3[i], slope_rad[i], mapped[i], z, depth_sd_m,
                      depth_rel_sd, density_sd, slope_sd_rad, d, rho, s)
             for j in range(nx):

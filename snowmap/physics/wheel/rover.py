@@ -133,6 +133,18 @@ TORQUE_MARGIN_PEAK_RESIDUAL_NM = 1.5
 BURIED_PULL_MARGIN = 0.002  # pull where some cell corners are buried, as a fraction of the load [-]
 BURIED_SINKAGE_MARGIN_M = 0.02  # sinkage there (the estimate is off by up to 0.016 m) [m]
 CAPACITY_MARGIN = 0.01      # load / interpolated capacity, against burial [-]
+# z_w cells from 0 whose pixels take the exact largest pull (_exact_top): across the first
+# two (z_w below 1.1 mm for FrostyBoy's table) the wheel goes from the base's Coulomb
+# friction to shearing the snow, and the interpolated pull was off by up to 11 % (5 of 30,000
+# random pixels of figure 4's scene, all NOGO for traction); 0.02 % of the scene's pixels.
+THIN_SNOW_CELLS = 2
+# Interpolated pull of the node below the largest-pull node, against the exact largest pull
+# and the required pull, as a fraction of the load [-] (_exact_top): where its cell corners
+# do not straddle, the interpolated pull there was off by at most 0.016 of the load (34,485
+# pixels of figure 4's scene that take _exact_top; where they straddle, 0.057, so those
+# nodes are always solved), and the exact node below exceeded the exact top on 2 of them,
+# by 2e-6 of the load.
+TOP_BELOW_MARGIN = 0.02
 
 
 SNOW_FREE_DENSITY_KG_M3 = 300.0  # see _column_density: the value does not matter
@@ -688,7 +700,8 @@ _ROW_NET_Z = 7
 _ROW_NET_T = 8
 _ROW_UPPER = 9      # for a node to solve exactly, a bound of its pull; else -inf
 _ROW_BOTTOMED = 10  # 1 when on the dense layer
-_ROWS = 11
+_ROW_EXACT = 11     # 1 once the node is solved exactly for this pixel (_solve_node)
+_ROWS = 12
 
 
 @njit(cache=True, nogil=True)
@@ -780,63 +793,95 @@ def _top_straddles_layer(status, wheel, i, j, k, slips, node):
     grouser share where it reaches 0 (some corners with remaining bulldozing, some without:
     the interpolated share through its zero is still off by ~1 % of a small pull in deep soft
     snow, where R_b is kN); both checked at the largest-pull node and the node below it."""
+    top = _top_node(slips, node)
+    if top < 0:
+        return False
+    return _node_straddles(status, wheel, i, j, k, top) or (top > 0 and _node_straddles(status, wheel, i, j, k,
+                                                                                          top - 1))
+
+
+@njit(cache=True, nogil=True)
+def _top_node(slips, node):
+    """The slip node of the largest finite net pull of rover_point_table's curve (-1: none)."""
     top = -1
     for m in range(slips.size):
         if math.isfinite(node[_ROW_NET, m]) and (top < 0 or node[_ROW_NET, m] > node[_ROW_NET, top]):
             top = m
-    if top < 0:
-        return False
-    for m in range(max(top - 1, 0), top + 1):
-        first = status[i, j, k, m]
-        dozed = wheel[i, j, k, m, 2] > 0.0
-        for c in range(1, 8):
-            a, b, d = i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)
-            if status[a, b, d, m] != first or (wheel[a, b, d, m, 2] > 0.0) != dozed:
-                return True
+    return top
+
+
+@njit(cache=True, nogil=True)
+def _node_straddles(status, wheel, i, j, k, m):
+    """Whether the 8 corners of cell (i, j, k) disagree at slip node m on the wheel's status
+    or on the sign of the bulldozing column (:func:`_top_straddles_layer`)."""
+    first = status[i, j, k, m]
+    dozed = wheel[i, j, k, m, 2] > 0.0
+    for c in range(1, 8):
+        a, b, d = i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1)
+        if status[a, b, d, m] != first or (wheel[a, b, d, m, 2] > 0.0) != dozed:
+            return True
     return False
 
 
 @njit(cache=True, nogil=True)
 def _exact_crossing(depth_m, density_kg_m3, load_n, need, slips, rover, snow, node, eq):
-    """i* of rover_point_table's curve solved exactly: the two slip nodes around the crossing
-    by exact wheel solves, then :func:`_refine` between them. found = -2 when the exact nodes
-    do not bracket the required pull (the caller then takes the direct solve)."""
+    """i* of rover_point_table's curve solved exactly, as :func:`equilibrium_on` finds it: from
+    the interpolated crossing, exact wheel solves walk to the slip node where the exact pull
+    first reaches the required pull (up while it falls short, down while the node below
+    reaches it too), then :func:`_refine` between that node and the one below; i* is the node
+    itself where the node below is buried or there is none. found = -2 when the walk runs off
+    the slip nodes (the caller then takes the direct solve)."""
     cross = -1
     for m in range(slips.size):
         if math.isfinite(node[_ROW_NET, m]) and node[_ROW_NET, m] >= need:
             cross = m
             break
-    if cross <= 0 or not math.isfinite(node[_ROW_NET, cross - 1]):
+    if cross < 0:
         return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
     px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-    a = cross - 1
-    _solve_node(px, load_n, slips, a, rover, node)
-    _solve_node(px, load_n, slips, cross, rover, node)
-    fa = node[_ROW_NET, a]
+    _solve_node_once(px, load_n, slips, cross, rover, node)
+    while not node[_ROW_NET, cross] >= need:  # short of the pull, or buried (NaN)
+        cross += 1
+        if cross == slips.size:
+            return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
+        _solve_node_once(px, load_n, slips, cross, rover, node)
+    while cross > 0:
+        _solve_node_once(px, load_n, slips, cross - 1, rover, node)
+        if not node[_ROW_NET, cross - 1] >= need:
+            break
+        cross -= 1
     fb = node[_ROW_NET, cross]
-    if not (fa < need <= fb):
-        return Equilibrium(-2, math.nan, math.nan, math.nan, math.nan, math.nan, 0)
-    status_b = WHEEL_BOTTOMED if node[_ROW_BOTTOMED, cross] > 0.5 else 0
-    return _refine(px, load_n, need, slips[a], slips[cross], fa, fb, node[_ROW_NET_Z, a], node[_ROW_NET_Z, cross],
-                   node[_ROW_NET_T, a], node[_ROW_NET_T, cross], status_b, max(eq.max_pull_n, fb), rover,
-                   CROSSING_TOLERANCE)
+    bottomed = int(node[_ROW_BOTTOMED, cross] > 0.5)
+    if cross == 0 or not math.isfinite(node[_ROW_NET, cross - 1]):
+        return Equilibrium(1, slips[cross], node[_ROW_NET_Z, cross], fb, node[_ROW_NET_T, cross],
+                           max(eq.max_pull_n, fb), bottomed)
+    a = cross - 1
+    return _refine(px, load_n, need, slips[a], slips[cross], node[_ROW_NET, a], fb, node[_ROW_NET_Z, a],
+                   node[_ROW_NET_Z, cross], node[_ROW_NET_T, a], node[_ROW_NET_T, cross],
+                   WHEEL_BOTTOMED if bottomed else 0, max(eq.max_pull_n, fb), rover, CROSSING_TOLERANCE)
 
 
 @njit(cache=True, nogil=True)
-def _exact_top(depth_m, density_kg_m3, load_n, need, slips, rover, snow, node):
-    """The equilibrium of rover_point_table's curve after solving its largest-pull node and
-    the one below exactly (warm-started at their interpolated sinkages): two wheel solves
-    instead of a whole direct solve decide whether the largest pull reaches the required pull."""
-    top = -1
-    for m in range(slips.size):
-        if math.isfinite(node[_ROW_NET, m]) and (top < 0 or node[_ROW_NET, m] > node[_ROW_NET, top]):
-            top = m
+def _exact_top(depth_m, density_kg_m3, load_n, need, slips, status, wheel, i, j, k, rover, snow, node):
+    """The equilibrium of rover_point_table's curve after solving its largest-pull node exactly
+    (warm-started at its interpolated sinkage; again if another node's interpolated pull is
+    then the largest), and the one below where it may matter: one or two wheel solves instead
+    of a whole direct solve decide whether the largest pull reaches the required pull. The
+    node below is solved when its cell corners straddle
+    (:func:`_node_straddles`) or when its interpolated pull is within TOP_BELOW_MARGIN of the
+    exact top or of the required pull (it could be the true largest pull, a kink between the
+    two, or hold the crossing)."""
+    top = _top_node(slips, node)
     if top >= 0:
         px = pixel_snow(depth_m, density_kg_m3, rover.wheel_width_m, snow)
-        _solve_node(px, load_n, slips, top, rover, node)
-        if top > 0 and math.isfinite(node[_ROW_NET, top - 1]):
-            # The true largest pull may be the node below (a kink between the two).
-            _solve_node(px, load_n, slips, top - 1, rover, node)
+        while node[_ROW_EXACT, top] == 0.0:  # until the largest pull is an exact one
+            _solve_node(px, load_n, slips, top, rover, node)
+            top = max(_top_node(slips, node), 0)
+        below = top - 1
+        if below >= 0 and math.isfinite(node[_ROW_NET, below]) and (
+                _node_straddles(status, wheel, i, j, k, below)
+                or node[_ROW_NET, below] + TOP_BELOW_MARGIN * load_n >= min(node[_ROW_NET, top], need)):
+            _solve_node_once(px, load_n, slips, below, rover, node)
     return _node_equilibrium(slips, node, need, rover.wheel_radius_m, _kinked(rover))[0]
 
 
@@ -862,6 +907,14 @@ def _solve_node(px, load_n, slips, m, rover, node):
     node[_ROW_NET_T, m] = torque
     node[_ROW_BOTTOMED, m] = 1.0 if status == WHEEL_BOTTOMED else 0.0
     node[_ROW_UPPER, m] = -math.inf
+    node[_ROW_EXACT, m] = 1.0
+
+
+@njit(cache=True, nogil=True)
+def _solve_node_once(px, load_n, slips, m, rover, node):
+    """:func:`_solve_node` unless this pixel has solved node m already (_settle_unsure, _exact_top)."""
+    if node[_ROW_EXACT, m] == 0.0:
+        _solve_node(px, load_n, slips, m, rover, node)
 
 
 @njit(cache=True, nogil=True)
@@ -907,8 +960,8 @@ def rover_point_table(depth_m, density_kg_m3, slope_rad, table, work=None):
     margin) reaches the required pull or the largest sure pull; on figure 4's scene about
     1 % of the pixels take one or two such solves. Where the GO/NOGO reason is within the
     margins of changing, the nodes that decide it are solved exactly: the largest-pull node
-    and the one below (:func:`_exact_top`), or the two around i* and the refine between them
-    (:func:`_exact_crossing`, :func:`_state_near_threshold`).
+    and, where it may matter, the one below (:func:`_exact_top`), or the two around i* and
+    the refine between them (:func:`_exact_crossing`, :func:`_state_near_threshold`).
 
     Call it from a ``nogil`` njit loop and run blocks on threads: numba's ``prange`` cannot
     pass this NamedTuple (nested records) into its parallel loop body.
@@ -975,10 +1028,11 @@ def rover_point_tabulated(depth_m, density_kg_m3, slope_rad, zw_max_m, density_m
         eq = _node_equilibrium(slips, node, need, rover.wheel_radius_m, _kinked(rover))[0]
     else:
         eq = _settle_unsure(depth_m, density_kg_m3, load, need, best_sure, slips, rover, snow, node)
-    if _pull_near_threshold(eq, load, need) or _top_straddles_layer(status, wheel, i, j, k, slips, node):
+    if (_pull_near_threshold(eq, load, need) or (i < THIN_SNOW_CELLS and u > 0.0)
+            or _top_straddles_layer(status, wheel, i, j, k, slips, node)):
         # Decided by the exact largest pull: worth one wheel solve, not a whole direct solve
         # (on a scene near its critical slope a few % of the pixels are this close).
-        eq = _exact_top(depth_m, density_kg_m3, load, need, slips, rover, snow, node)
+        eq = _exact_top(depth_m, density_kg_m3, load, need, slips, status, wheel, i, j, k, rover, snow, node)
     if _state_near_threshold(eq, rover, snow):
         # Torque or sinkage near its limit at i*: solve i* exactly between the slip nodes
         # around it, as the direct solve does (a few wheel solves, not the whole curve).
@@ -1047,6 +1101,7 @@ def _unburied_curve(status, wheel, slips, switch_sinkage, i, j, k, weights, load
     for m in range(slips.size):
         node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
         node[_ROW_UPPER, m] = -math.inf
+        node[_ROW_EXACT, m] = 0.0
         if node[_ROW_DOZING, m] > 0.0 and abs(node[_ROW_NET_Z, m] - switch_sinkage[m]) < SINKAGE_MARGIN_M:
             node[_ROW_UPPER, m] = node[_ROW_PULL, m] + PULL_MARGIN * load_n
             unsure = True
@@ -1099,6 +1154,7 @@ def _node_curve(depth_m, density_kg_m3, load_n, slips, status, inv_capacity, swi
     unsure = False
     for m in range(slips.size):
         node[_ROW_UPPER, m] = -math.inf
+        node[_ROW_EXACT, m] = 0.0
         node[_ROW_BOTTOMED, m] = 1.0 if status[i, j, k, m] == WHEEL_BOTTOMED else 0.0
         n_buried = node[_ROW_N_BURIED, m]
         if n_buried > 0.0 and (n_buried == 8.0 or _buried_at(depth_m, density_kg_m3, load_n, slips[m], _bilinear(
