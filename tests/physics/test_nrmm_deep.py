@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
+from scipy.special import gammainc
 from strategies import vehicles
 
 from snowmap.codes import (
@@ -38,23 +39,57 @@ def point(vehicle, depth, density, slope_deg=0.0, sinkage=SINKAGE_BOUNDED, model
                       SUBSTRATE_SOIL, 0, model, load_vehicle(vehicle).params, sinkage)
 
 
-@pytest.mark.parametrize("depth, x, radius", [(1.0, 1.0, 0.3), (2.0, 33.0, 0.28),
-                                              (5.0, 0.92, 0.63), (50.0, 100.0, 1.2)])
-def test_compaction_layer_depths_match_adaptive_quadrature(depth, x, radius):
-    # The two integrals of the docstring by scipy's adaptive quad: the 16-node rule keeps
-    # within 0.3 % for P_c/P_w <= 100.
+def _adaptive_layer_depths(depth, x, radius):
+    """The two integrals of compaction_layer_depths' docstring in y, by scipy's adaptive
+    quad (not the table's substitution), with their limits at x = 0."""
+    def ratio(y):
+        return stress_ratio_boussinesq(y, radius)
+
     def weight_z(y):
-        return (1 - math.exp(-x * stress_ratio_boussinesq(y, radius))) / (1 - math.exp(-x))
+        return ratio(y) if x == 0 else math.expm1(-x * ratio(y)) / math.expm1(-x)
 
     def weight_w(y):
-        xy = x * stress_ratio_boussinesq(y, radius)
-        return (1 - (1 + xy) * math.exp(-xy)) / (1 - (1 + x) * math.exp(-x))
+        if x == 0:
+            return ratio(y) ** 2
+        # 1 - (1 + u) e^-u is P(2, u), the regularised incomplete gamma function: no
+        # cancellation at small u.
+        return gammainc(2, x * ratio(y)) / gammainc(2, x)
 
-    h_z, h_w = compaction_layer_depths(depth, x, 1.0, radius, SINKAGE_BOUNDED)
-    assert h_z == pytest.approx(FIT_DEPTH_M + quad(weight_z, FIT_DEPTH_M, depth, limit=200)[0],
-                                rel=3e-3)
-    assert h_w == pytest.approx(FIT_DEPTH_M + quad(weight_w, FIT_DEPTH_M, depth, limit=200)[0],
-                                rel=3e-3)
+    return tuple(min(FIT_DEPTH_M + quad(w, FIT_DEPTH_M, depth, limit=400, epsrel=1e-11)[0],
+                     depth) for w in (weight_z, weight_w))
+
+
+@pytest.mark.parametrize("depth, x, radius", [(1.0, 1.0, 0.3), (2.0, 33.0, 0.28),
+                                              (5.0, 0.92, 0.63), (50.0, 100.0, 1.2),
+                                              (3.0, 500.0, 0.3), (10.0, 700.0, 0.05),
+                                              (2.0, 0.0, 0.5), (2.0, 1e-6, 0.5),
+                                              (0.65, 5.0, 2.5), (50.0, 0.01, 0.02)])
+def test_compaction_layer_depths_match_adaptive_quadrature(depth, x, radius):
+    # The tabulated integrals within 1e-6 of the effective depths (measured: 4e-7 at
+    # worst; the 16-node rule of before was within 0.3 % for x <= 100, 0.8 % at 500).
+    exact = _adaptive_layer_depths(depth, x, radius)
+    assert compaction_layer_depths(depth, x, 1.0, radius, SINKAGE_BOUNDED) == pytest.approx(
+        exact, rel=1e-6)
+
+
+def test_compaction_layer_depths_are_accurate_over_the_whole_table():
+    # 300 draws over the ranges a map meets and beyond: x log-uniform in 1e-3..700, footing
+    # radius 0.03..2 m (tire patches to bellies), snow 0.65..50 m.
+    rng = np.random.default_rng(19)
+    worst = 0.0
+    for x, radius, depth in zip(10 ** rng.uniform(-3, math.log10(700), 300),
+                                10 ** rng.uniform(-1.5, 0.3, 300),
+                                10 ** rng.uniform(math.log10(0.65), math.log10(50), 300)):
+        exact = np.array(_adaptive_layer_depths(depth, x, radius))
+        table = np.array(compaction_layer_depths(depth, x, 1.0, radius, SINKAGE_BOUNDED))
+        worst = max(worst, np.max(np.abs(table - exact) / exact))
+    assert worst < 1e-6
+
+
+def test_a_footing_without_area_compacts_the_fitted_layer_only():
+    # a = 0: no stress below the surface layer, h_z = h_W = H to the bit.
+    assert compaction_layer_depths(3.0, 10.0, 1.0, 0.0, SINKAGE_BOUNDED) == (FIT_DEPTH_M,
+                                                                              FIT_DEPTH_M)
 
 
 def test_boussinesq_circle_is_one_at_the_surface_and_falls_as_one_over_y_squared():

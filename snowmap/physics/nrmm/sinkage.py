@@ -43,13 +43,101 @@ ICE_DENSITY_KG_M3 = 917.0  # upper bound of Eq. 3 (0.917 g/cm^3)
 # The deepest snow of the updated model's sinkage data, Sec. 3.1 of [1] (3.5-64 cm):
 # above it Eqs. 9-11 hold as fitted, below it the pressure bulb takes over.
 FIT_DEPTH_M = 0.64
-# Gauss-Legendre nodes in 1/y for the layers below FIT_DEPTH_M: 16 nodes keep the
-# effective depths within 0.3 % of adaptive quadrature for P_c/P_w <= 100 and 0.8 % at 500
-# (checked against scipy.integrate.quad in tests/physics/test_nrmm_sinkage.py).
-QUADRATURE_NODES = 16
-_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
 # Beyond this P/P_w, 1 - (1 + x) e^-x is 1 to double precision (see resistance.py).
 _PRESSURE_RATIO_MAX = 700.0
+# Nodes of the pressure-bulb tables (:func:`pressure_bulb_tables`) in v = x / (1 + x) and in
+# s = q / (q + y): bicubic interpolation on 129 x 129 keeps the effective depths within
+# 1e-6 of adaptive quadrature (tests/physics/test_nrmm_deep.py).
+BULB_RATIO_NODES = 129
+BULB_DEPTH_NODES = 129
+_BULB_RATIO_STEP = _PRESSURE_RATIO_MAX / (1.0 + _PRESSURE_RATIO_MAX) / (BULB_RATIO_NODES - 1)
+# Gauss-Legendre nodes per table interval in s when the table is built.
+_BULB_BUILD_NODES = 8
+
+
+def _compaction_bracket_work(y):
+    """1 - (1 + y) e^-y [-] for y >= 0 (numpy), without the cancellation of the plain form
+    below y = 1 (its series, sum over n >= 2 of (-1)^n (n - 1) y^n / n!, 20 terms: the rest
+    is below 1e-17 there)."""
+    y = np.asarray(y, np.float64)
+    small = np.minimum(y, 1.0)
+    series = np.zeros_like(small)
+    power, factorial = small * small, 2.0
+    for n in range(2, 22):
+        series += (-1.0) ** n * (n - 1) * power / factorial
+        power = power * small
+        factorial *= n + 1
+    return np.where(y < 1.0, series, -np.expm1(-y) - y * np.exp(-y))
+
+
+def pressure_bulb_integrands(x, sigma):
+    """The integrands of :func:`pressure_bulb_tables` (numpy, broadcasting).
+
+    Parameters
+    ----------
+    x : array_like
+        Pressure ratio P_c / P_w [-], >= 0.
+    sigma : array_like
+        Table coordinate s in (0, 1) [-].
+
+    Returns
+    -------
+    g_z, g_W : ndarray
+        phi_z(x, I) / s^2 and phi_W(x, I) / s^2 [-], with I the Boussinesq ratio
+        (:func:`stress_ratio_boussinesq`) at a / y = t = s / ((1 - s) sqrt(1 + 1.5 x)),
+        phi_z = (1 - e^(-x I)) / (1 - e^-x) and
+        phi_W = [1 - (1 + x I) e^(-x I)] / [1 - (1 + x) e^-x]; at x = 0 their limits
+        I and I^2.
+    """
+    x = np.asarray(x, np.float64)
+    sigma = np.asarray(sigma, np.float64)
+    t = sigma / ((1.0 - sigma) * np.sqrt(1.0 + 1.5 * x))
+    # 1 - (1 + t^2)^-1.5 without its cancellation at small t.
+    ratio = -np.expm1(-1.5 * np.log1p(t * t))
+    positive = x > 0.0
+    safe_x = np.where(positive, x, 1.0)
+    phi_z = np.where(positive, np.expm1(-safe_x * ratio) / np.expm1(-safe_x), ratio)
+    phi_w = np.where(positive, _compaction_bracket_work(safe_x * ratio)
+                     / _compaction_bracket_work(safe_x), ratio * ratio)
+    return phi_z / (sigma * sigma), phi_w / (sigma * sigma)
+
+
+def pressure_bulb_tables():
+    """F_z and F_W of :func:`compaction_layer_depths` on their grid, built at import.
+
+    Returns
+    -------
+    ndarray, shape (BULB_RATIO_NODES, BULB_DEPTH_NODES, 2)
+        [i, j, 0] = F_z(x_i, s_j), [i, j, 1] = F_W(x_i, s_j) [-] at
+        v_i = x_i / (1 + x_i) = i dv (dv: :data:`BULB_RATIO_NODES` nodes up to
+        x = 700) and s_j = j / (BULB_DEPTH_NODES - 1).
+
+    Notes
+    -----
+    F(x, s) = int_0^s g(x, sigma) d sigma, the integrands g of
+    :func:`pressure_bulb_integrands`, by an 8-node Gauss-Legendre rule on each of the
+    table's intervals in s, summed from s = 0 (the integrands are smooth and bounded on
+    [0, 1]: g_z -> 1.5 x / ((1 - e^-x)(1 + 1.5 x)) at s -> 0, both -> 1 at s -> 1). This is
+    the math of the Boussinesq bulb and [1]'s compaction law, the same for every vehicle:
+    nothing here is fitted. About 2 ms of numpy.
+    """
+    v = np.arange(BULB_RATIO_NODES) * _BULB_RATIO_STEP
+    x = v / (1.0 - v)
+    s = np.linspace(0.0, 1.0, BULB_DEPTH_NODES)
+    nodes, weights = np.polynomial.legendre.leggauss(_BULB_BUILD_NODES)
+    half, mid = 0.5 * np.diff(s), 0.5 * (s[1:] + s[:-1])
+    sigma = mid[:, None] + half[:, None] * nodes
+    g_z, g_w = pressure_bulb_integrands(x[:, None, None], sigma)
+    table = np.zeros((BULB_RATIO_NODES, BULB_DEPTH_NODES, 2))
+    table[:, 1:, 0] = np.cumsum((g_z * weights).sum(axis=2) * half, axis=1)
+    table[:, 1:, 1] = np.cumsum((g_w * weights).sum(axis=2) * half, axis=1)
+    return table
+
+
+# Frozen into the compiled code of every function that reads it (numba keeps global arrays
+# as constants): built here, in the module of those functions, so that a change to how it
+# is built changes this file and numba recompiles them (its cache is keyed by the file).
+_BULB_TABLE = pressure_bulb_tables()
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -419,6 +507,43 @@ def stress_ratio_boussinesq(depth_below_m, radius_m):
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def _cubic_node(position, nodes):
+    """Index i of the node left of ``position`` (in steps of a uniform grid of ``nodes``
+    nodes), kept where i - 1 and i + 2 exist, and the offset position - i, in [-1, 2]."""
+    i = min(max(int(position), 1), nodes - 3)
+    return i, position - i
+
+
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def _cubic_weights(t):
+    """Lagrange weights of the nodes -1, 0, 1, 2 of a uniform grid at offset t."""
+    t_minus_1, t_minus_2, t_plus_1 = t - 1.0, t - 2.0, t + 1.0
+    return (-t * t_minus_1 * t_minus_2 / 6.0, 0.5 * t_plus_1 * t_minus_1 * t_minus_2,
+            -0.5 * t_plus_1 * t * t_minus_2, t_plus_1 * t * t_minus_1 / 6.0)
+
+
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def _bulb_row(i, j, c0, c1, c2, c3, k):
+    """Row i of table k of :data:`_BULB_TABLE`, interpolated between s nodes j - 1 .. j + 2."""
+    return (c0 * _BULB_TABLE[i, j - 1, k] + c1 * _BULB_TABLE[i, j, k]
+            + c2 * _BULB_TABLE[i, j + 1, k] + c3 * _BULB_TABLE[i, j + 2, k])
+
+
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def _bulb_integrals(i, w0, w1, w2, w3, s):
+    """F_z and F_W at table coordinate s, the pressure ratio's node i and weights w."""
+    j, t = _cubic_node(s * (BULB_DEPTH_NODES - 1), BULB_DEPTH_NODES)
+    c0, c1, c2, c3 = _cubic_weights(t)
+    f_z = (w0 * _bulb_row(i - 1, j, c0, c1, c2, c3, 0) + w1 * _bulb_row(i, j, c0, c1, c2, c3, 0)
+           + w2 * _bulb_row(i + 1, j, c0, c1, c2, c3, 0)
+           + w3 * _bulb_row(i + 2, j, c0, c1, c2, c3, 0))
+    f_w = (w0 * _bulb_row(i - 1, j, c0, c1, c2, c3, 1) + w1 * _bulb_row(i, j, c0, c1, c2, c3, 1)
+           + w2 * _bulb_row(i + 1, j, c0, c1, c2, c3, 1)
+           + w3 * _bulb_row(i + 2, j, c0, c1, c2, c3, 1))
+    return f_z, f_w
+
+
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_m, sinkage):
     """Depths of snow that a footing compacts as fully as Eqs. 9-11 compact the fitted column.
 
@@ -431,7 +556,7 @@ def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_
     strength_kpa : float
         Snow strength P_w [kPa] (Eq. 10).
     footing_radius_m : float
-        Radius a of the footing's circle [m] (:func:`footing_radius`).
+        Radius a of the footing's circle [m] (:func:`footing_radius`), >= 0.
     sinkage : int
         ``codes.SINKAGE_BOUNDED``, ``codes.SINKAGE_UNBOUNDED`` or the internal
         ``codes.SINKAGE_FITTED`` (as unbounded).
@@ -454,46 +579,50 @@ def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_
     P_c I(y) (:func:`stress_ratio_boussinesq`) instead of P_c, and compacts by the same law
     at that stress. So, with x_y = x I(y),
 
-        h_z = H + int_H^h [1 - exp(-x_y)] / [1 - exp(-x)] dy,
-        h_W = H + int_H^h [1 - (1 + x_y) e^-x_y] / [1 - (1 + x) e^-x] dy.
+        h_z = H + int_H^h phi_z dy,  phi_z = [1 - exp(-x_y)] / [1 - exp(-x)],
+        h_W = H + int_H^h phi_W dy,  phi_W = [1 - (1 + x_y) e^-x_y] / [1 - (1 + x) e^-x].
 
     The integrands fall off as 1/y^2 (h_z) and 1/y^4 (h_W), so both stay finite however deep
     the snow: a light, large footing on strong snow compacts little below 64 cm, a heavy one
-    on weak snow (large x) compacts far deeper. The integral is a 16-node Gauss-Legendre
-    rule in 1/y.
+    on weak snow (large x) compacts far deeper.
+
+    Both are read off two tables of dimensionless integrals. I depends on y only through
+    t = a / y; with S = sqrt(1 + 1.5 x), q = a S and the coordinate
+    s = q / (q + y) = tau / (1 + tau), tau = S t, the substitution y = q (1 - s) / s gives
+
+        int_H^h phi dy = q [F(x, q / (q + H)) - F(x, q / (q + h))],
+        F(x, s) = int_0^s phi(x, I(t(sigma))) / sigma^2 d sigma,
+
+    with t(sigma) = sigma / ((1 - sigma) S) (:func:`pressure_bulb_integrands`). The
+    integrand is smooth and bounded on [0, 1] for every x (S scales the boundary layer
+    of width t ~ 1 / sqrt(1.5 x) that a large x puts near s = 0, and s = 1 is y = 0, so
+    the 1/y^2 tail has no cut-off), and F is smooth in v = x / (1 + x) from x = 0 (where
+    phi_z -> I, phi_W -> I^2) to x = 700 (beyond which x is clamped). F_z and F_W are
+    tabulated on 129 x 129 nodes uniform in (v, s) (:func:`pressure_bulb_tables`) and read
+    by bicubic Lagrange interpolation: within 1e-6 of the effective depths by adaptive
+    quadrature of the integrals in y (tests/physics/test_nrmm_deep.py; the 16-node
+    Gauss-Legendre rule in 1/y used before was within 0.3 % for x <= 100, 0.8 % at 500).
 
     Fitted on: nothing. The layers above 0.64 m are [1]'s fit (Sec. 3.1: snow 3.5-64 cm
     deep); below, the model is the Boussinesq stress with [1]'s own compaction law, no
     constant of its own, and it is an extrapolation (flagged by the ``sinkage_depth``
-    validity bit). The sinkage is continuous at 0.64 m; its slope with depth drops there.
+    validity bit). The tables are that math, the same for every vehicle, not a fit. The
+    sinkage is continuous at 0.64 m; its slope with depth drops there.
     """
     if sinkage == SINKAGE_UNBOUNDED or sinkage == SINKAGE_FITTED or not depth_m > FIT_DEPTH_M:
         return depth_m, depth_m
-    # A strengthless snow (P_w <= 0) compacts to the bottom: x is clamped, not inf, so
-    # that (1 + x) e^-x stays a number.
+    # A strengthless snow (P_w <= 0) compacts to the bottom: x is clamped, not inf.
     x = _PRESSURE_RATIO_MAX
     if strength_kpa > 0.0:
         x = min(pressure_kpa / strength_kpa, _PRESSURE_RATIO_MAX)
-    e = elementary.exp(-x)
-    top_sinkage, top_work = 1.0 - e, 1.0 - (1.0 + x) * e
-    # Below x = 1e-4 the ratios are their limits I and I^2 (relative error < 1e-4).
-    small = x < 1e-4
-    u_low, u_high = 1.0 / depth_m, 1.0 / FIT_DEPTH_M
-    half, mid = 0.5 * (u_high - u_low), 0.5 * (u_high + u_low)
-    sum_sinkage = 0.0
-    sum_work = 0.0
-    for i in range(QUADRATURE_NODES):
-        u = mid + half * _NODES[i]
-        ratio = stress_ratio_boussinesq(1.0 / u, footing_radius_m)
-        x_y = x * ratio
-        e_y = elementary.exp(-x_y)
-        jacobian = _WEIGHTS[i] / (u * u)  # dy = du / u^2
-        sum_sinkage += jacobian * (ratio if small else (1.0 - e_y) / top_sinkage)
-        sum_work += jacobian * (ratio * ratio if small
-                                else (1.0 - (1.0 + x_y) * e_y) / top_work)
-    # A quadrature of weights <= 1 may round a hair past h.
-    return (min(FIT_DEPTH_M + half * sum_sinkage, depth_m),
-            min(FIT_DEPTH_M + half * sum_work, depth_m))
+    i, t = _cubic_node(x / (1.0 + x) * (1.0 / _BULB_RATIO_STEP), BULB_RATIO_NODES)
+    w0, w1, w2, w3 = _cubic_weights(t)
+    q = footing_radius_m * math.sqrt(1.0 + 1.5 * x)
+    top_z, top_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + FIT_DEPTH_M))
+    bottom_z, bottom_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + depth_m))
+    # The interpolation may round a hair past h.
+    return (min(FIT_DEPTH_M + q * (top_z - bottom_z), depth_m),
+            min(FIT_DEPTH_M + q * (top_w - bottom_w), depth_m))
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
