@@ -29,7 +29,8 @@ from snowmap.kernels import nrmm as kernels
 from snowmap.physics.nrmm.model import nrmm_point
 from snowmap.vehicles import load_vehicle
 
-PASSES = ("_fast_pass_updated", "_bounded_pass", "_scenario_pass")
+# Not the deep-snow pass _bounded_pass, which runs scalar (see tests/test_kernels.py).
+PASSES = ("_fast_pass_updated", "_scenario_pass")
 PRODUCTS = ("speed", "sinkage", "resistance", "drawbar", "belly_drag", "reason", "nogo")
 
 

@@ -186,12 +186,12 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
               default_substrate, model, vehicle, floats_kept, flags_kept, sinkage):
     """:func:`~snowmap.physics.nrmm.model.nrmm_base` over a row, into the scratch arrays.
 
-    The deep-snow physics (a 16-node quadrature, the belly's regula falsi) would keep a
+    The deep-snow physics (the bounded sinkage's tables, the belly's regula falsi) would keep a
     loop over the row from vectorising, and few pixels need it; so, in up to three passes:
     the fast pass, nrmm_base with ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the
     belly clear), vectorised, over the whole row; for the bounded updated model the pass
     of :func:`_deep_snow_pass` over the undisturbed snow deeper than the fitted 64 cm,
-    vectorised too; then :func:`_belly_pass`, scalar, where the gear sinks deeper than its
+    scalar (its table reads keep LLVM from vectorising it); then :func:`_belly_pass`, scalar, where the gear sinks deeper than its
     ground clearance. Their results are nrmm_base's with ``sinkage`` to the last bit
     (tests/physics/test_nrmm_deep.py). An unknown model or sinkage code makes every pixel
     that is not nodata invalid input.
@@ -223,7 +223,7 @@ def _fast_pass_for(model, sinkage_code):
 
     With them fixed, LLVM drops the other model's code (the legacy model's pow and acos
     calls would keep the updated model's loop from vectorising) and the belly's regula
-    falsi, and with SINKAGE_FITTED the quadrature of the bounded sinkage.
+    falsi, and with SINKAGE_FITTED the table reads of the bounded sinkage.
     """
     @njit(cache=True, nogil=True, error_model='numpy')
     def fast_pass(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
@@ -268,8 +268,8 @@ def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substr
     """After the fast pass, bounded updated model: nrmm_base with SINKAGE_BOUNDED_CLEAR over
     the undisturbed snow deeper than the fitted 64 cm, overwriting its kept fields.
 
-    The pixels are gathered into arrays of their own, so that the pass over them
-    vectorises and the rest of the row does not pay for its quadrature. The belly stays
+    The pixels are gathered into arrays of their own, so that the rest of the row (the
+    vectorised fast pass) does not pay for the table reads. The belly stays
     clear here: :func:`_belly_pass` recomputes the pixels where it is not.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]

@@ -138,6 +138,7 @@ def pressure_bulb_tables():
 # as constants): built here, in the module of those functions, so that a change to how it
 # is built changes this file and numba recompiles them (its cache is keyed by the file).
 _BULB_TABLE = pressure_bulb_tables()
+_BULB_FLAT = _BULB_TABLE.ravel()
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -470,7 +471,9 @@ def footing_radius(area_m2):
         a = sqrt(A / pi) [m], the radius of the pressure bulb's circle in
         :func:`stress_ratio_boussinesq`.
     """
-    return math.sqrt(area_m2 / math.pi)
+    # abs: LLVM keeps a sqrt of what it cannot prove >= 0 as a libm call (for errno), and
+    # a call keeps the map kernels' deep-snow loop from vectorising.
+    return math.sqrt(abs(area_m2) / math.pi)
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
@@ -525,8 +528,10 @@ def _cubic_weights(t):
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _bulb_row(i, j, c0, c1, c2, c3, k):
     """Row i of table k of :data:`_BULB_TABLE`, interpolated between s nodes j - 1 .. j + 2."""
-    return (c0 * _BULB_TABLE[i, j - 1, k] + c1 * _BULB_TABLE[i, j, k]
-            + c2 * _BULB_TABLE[i, j + 1, k] + c3 * _BULB_TABLE[i, j + 2, k])
+    # An unsigned index into the flat table: numba adds no wrap-around of negative indexes.
+    n = np.uint64(2 * (i * BULB_DEPTH_NODES + j - 1) + k)
+    return (c0 * _BULB_FLAT[n] + c1 * _BULB_FLAT[n + np.uint64(2)]
+            + c2 * _BULB_FLAT[n + np.uint64(4)] + c3 * _BULB_FLAT[n + np.uint64(6)])
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
@@ -617,7 +622,9 @@ def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_
         x = min(pressure_kpa / strength_kpa, _PRESSURE_RATIO_MAX)
     i, t = _cubic_node(x / (1.0 + x) * (1.0 / _BULB_RATIO_STEP), BULB_RATIO_NODES)
     w0, w1, w2, w3 = _cubic_weights(t)
-    q = footing_radius_m * math.sqrt(1.0 + 1.5 * x)
+    # abs: 1 + 1.5 x >= 1, but LLVM cannot tell, and keeps a sqrt it cannot prove
+    # positive as a libm call (for errno), which would keep the map loop from vectorising.
+    q = footing_radius_m * math.sqrt(abs(1.0 + 1.5 * x))
     top_z, top_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + FIT_DEPTH_M))
     bottom_z, bottom_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + depth_m))
     # The interpolation may round a hair past h.
