@@ -255,6 +255,10 @@ CONSTANTS = (
     Constant("pressure bulb", "Boussinesq circle", "sinkage.stress_ratio_boussinesq",
              "published form, nothing fitted", "elastic half-space (Boussinesq); Dandekar "
              "1982 for snow"),
+    Constant("pressure-bulb tables", "F_z, F_W on 129 x 129 nodes, bicubic",
+             "sinkage.pressure_bulb_tables", "computed, nothing fitted",
+             "the bulb's compaction integrals, built at import; within 1e-6 of adaptive "
+             "quadrature"),
     Constant("mu_b (belly friction)", "0.1", "belly.BELLY_FRICTION_COEFFICIENT", "assumed",
              "a round value of the order of runners' kinetic friction on snow; not fitted on "
              "the CIV case"),

@@ -302,6 +302,13 @@ def _gear_sinkage_called(depth_m, density_kg_m3, load_fraction, model, vehicle, 
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def _gear_sinkage_alone(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage):
+    """The sinkage z of :func:`gear_sinkage` alone, called: all the belly solver's steps
+    need, and LLVM drops the reads of the work depth's table (measured 61 -> 40 ns)."""
+    return gear_sinkage(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage)[0]
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def _belly_sinkage_called(depth_m, density_kg_m3, pressure_kpa, belly_width_m,
                           belly_radius_m, sinkage):
     """:func:`.belly.belly_sinkage`, called rather than inlined (see
@@ -346,7 +353,7 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
     type for computing a root of an equation", BIT 13, 1973), bracketing, at most
     :data:`BELLY_ITERATIONS` steps, until |g| < :data:`BELLY_TOLERANCE_M`: the same root
     as the Illinois step it replaced, in about 7 evaluations of the two sinkages instead of
-    10 (measured on the HEMTT in 0.7-3 m of 100-400 kg/m^3 snow).
+    9 (measured on the HEMTT in 0.7-3 m of 100-400 kg/m^3 snow).
     """
     clearance = vehicle.ground_clearance_m
     z0, zw0, zwork0, p0 = _gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
@@ -361,40 +368,41 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
 
     # g(f) = gear sinkage - clearance - belly penetration; g(0) = z0 - c > 0.
     f_low, g_low = 0.0, z0 - clearance
-    z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 0.0, model,
-                                                    vehicle, sinkage)
-    g_high = z - clearance - _belly_sinkage_called(depth_m, density_kg_m3, full_pressure,
-                                                   vehicle.belly_width_m, belly_radius,
-                                                   sinkage)
+    z1, zw1, zwork1, p1 = _gear_sinkage_called(depth_m, density_kg_m3, 0.0, model, vehicle,
+                                               sinkage)
+    g_high = z1 - clearance - _belly_sinkage_called(depth_m, density_kg_m3, full_pressure,
+                                                    vehicle.belly_width_m, belly_radius,
+                                                    sinkage)
+    if not g_high < 0.0:  # high-centred: the belly carries it all
+        return 1.0, z1, zw1, zwork1, p1, max(z1 - clearance, 0.0), full_pressure
     f_high = 1.0
     f = 1.0
-    if g_high < 0.0:
-        side = 0
-        for _ in range(BELLY_ITERATIONS):
-            f = (f_low * g_high - f_high * g_low) / (g_high - g_low)
-            z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f,
-                                                            model, vehicle, sinkage)
-            g = (z - clearance
-                 - _belly_sinkage_called(depth_m, density_kg_m3, f * full_pressure,
-                                         vehicle.belly_width_m, belly_radius, sinkage))
-            # Anderson-Bjorck: when one end has stayed twice, its g is scaled by
-            # 1 - g / g(the end just replaced) (by 1/2, Illinois, if that is not positive).
-            if g > 0.0:
-                if side == 1:
-                    scale = 1.0 - g / g_low
-                    g_high *= scale if scale > 0.0 else 0.5
-                f_low, g_low = f, g
-                side = 1
-            else:
-                if side == -1:
-                    scale = 1.0 - g / g_high
-                    g_low *= scale if scale > 0.0 else 0.5
-                f_high, g_high = f, g
-                side = -1
-            if abs(g) < BELLY_TOLERANCE_M or f_high - f_low < 1e-12:
-                break
-    # At the root the two agree; z - c is the gear's side (it is what a rut shows). z and
-    # the rest are the gear's at the last f evaluated, which is the f returned.
+    side = 0
+    for _ in range(BELLY_ITERATIONS):
+        f = (f_low * g_high - f_high * g_low) / (g_high - g_low)
+        g = (_gear_sinkage_alone(depth_m, density_kg_m3, 1.0 - f, model, vehicle, sinkage)
+             - clearance
+             - _belly_sinkage_called(depth_m, density_kg_m3, f * full_pressure,
+                                     vehicle.belly_width_m, belly_radius, sinkage))
+        # Anderson-Bjorck: when one end has stayed twice, its g is scaled by
+        # 1 - g / g(the end just replaced) (by 1/2, Illinois, if that is not positive).
+        if g > 0.0:
+            if side == 1:
+                scale = 1.0 - g / g_low
+                g_high *= scale if scale > 0.0 else 0.5
+            f_low, g_low = f, g
+            side = 1
+        else:
+            if side == -1:
+                scale = 1.0 - g / g_high
+                g_low *= scale if scale > 0.0 else 0.5
+            f_high, g_high = f, g
+            side = -1
+        if abs(g) < BELLY_TOLERANCE_M or f_high - f_low < 1e-12:
+            break
+    z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
+                                                    vehicle, sinkage)
+    # At the root the two agree; z - c is the gear's side (it is what a rut shows).
     return f, z, z_w, z_work, pressure, max(z - clearance, 0.0), f * full_pressure
 
 

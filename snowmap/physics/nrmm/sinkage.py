@@ -51,6 +51,7 @@ _PRESSURE_RATIO_MAX = 700.0
 BULB_RATIO_NODES = 129
 BULB_DEPTH_NODES = 129
 _BULB_RATIO_STEP = _PRESSURE_RATIO_MAX / (1.0 + _PRESSURE_RATIO_MAX) / (BULB_RATIO_NODES - 1)
+_SIXTH = 1.0 / 6.0
 # Gauss-Legendre nodes per table interval in s when the table is built.
 _BULB_BUILD_NODES = 8
 
@@ -521,8 +522,9 @@ def _cubic_node(position, nodes):
 def _cubic_weights(t):
     """Lagrange weights of the nodes -1, 0, 1, 2 of a uniform grid at offset t."""
     t_minus_1, t_minus_2, t_plus_1 = t - 1.0, t - 2.0, t + 1.0
-    return (-t * t_minus_1 * t_minus_2 / 6.0, 0.5 * t_plus_1 * t_minus_1 * t_minus_2,
-            -0.5 * t_plus_1 * t * t_minus_2, t_plus_1 * t * t_minus_1 / 6.0)
+    # Products, not divisions by 6 (a division costs 5-10 multiplications' time).
+    return (-_SIXTH * t * t_minus_1 * t_minus_2, 0.5 * t_plus_1 * t_minus_1 * t_minus_2,
+            -0.5 * t_plus_1 * t * t_minus_2, _SIXTH * t_plus_1 * t * t_minus_1)
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
