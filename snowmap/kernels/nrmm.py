@@ -193,8 +193,8 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     of :func:`_deep_snow_pass` over the undisturbed snow deeper than the fitted 64 cm,
     scalar (its table reads keep LLVM from vectorising it); then :func:`_belly_pass`,
     scalar, where the gear sinks deeper than its ground clearance. Their results are
-    nrmm_base's with ``sinkage`` to the last bit (tests/physics/test_nrmm_deep.py). An unknown model or sinkage code makes every pixel
-    that is not nodata invalid input.
+    nrmm_base's with ``sinkage`` to the last bit (tests/physics/test_nrmm_deep.py). An
+    unknown model or sinkage code makes every pixel that is not nodata invalid input.
     """
     if not (sinkage == SINKAGE_BOUNDED or sinkage == SINKAGE_UNBOUNDED
             or sinkage == SINKAGE_FITTED):
