@@ -411,7 +411,7 @@ def _gear_and_belly(depth_m, density_kg_m3, model, vehicle, sinkage):
     return belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage)
 
 
-@overload(_gear_and_belly, inline="always", prefer_literal=True, jit_options={"error_model": "numpy"})
+@overload(_gear_and_belly, inline="always", jit_options={"error_model": "numpy"})
 def _gear_and_belly_typed(depth_m, density_kg_m3, model, vehicle, sinkage):
     """:func:`belly_equilibrium` as numba compiles it: where ``sinkage`` is a compile-time
     constant that takes the belly as clear (the map kernels' fast passes, with
