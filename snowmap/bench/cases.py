@@ -304,8 +304,7 @@ def raw_floor(inputs: FloorInputs, output: Path) -> float:
 
 # Where an OutputSet's time goes: the steps timed by io_floor_breakdown (seconds summed
 # over the threads that finish the products in parallel).
-BREAKDOWN_STEPS = (("_write_overviews", "overviews computed from the staged band"),
-                   ("_cog_copy", "GDAL COG driver: compression and layout, one pass"),
+BREAKDOWN_STEPS = (("_cog_copy", "GDAL COG driver: compression and layout, one pass"),
                    ("_verify", "check of every tile of every level"),
                    ("_fsync", "fsync of the set"))
 
@@ -430,7 +429,7 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         "",
         "| step | " + " | ".join(f"{s}^2 [s]" for s in rows) + " |",
         "|---|" + "---|" * len(rows),
-        "| reading the inputs, staging the windows (uncompressed tiles) | "
+        "| reading the inputs, staging the windows and their overviews (uncompressed tiles) | "
         + " | ".join(f"{r['steps']['windows']:.1f}" for r in rows.values()) + " |",
         *[f"| {label} | " + " | ".join(f"{r['steps'][key]:.1f}" for r in rows.values()) + " |"
           for key, label in BREAKDOWN_STEPS],

@@ -64,8 +64,10 @@ STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blocky
                    "bigtiff": "IF_SAFER"}
 STAGING_RAW_MAX = 4 << 30
 STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
-# The overview levels, computed here and handed to GDAL's COG driver (in strips of rows).
-LEVEL_OPTIONS = {"driver": "GTiff", "bigtiff": "IF_SAFER"}
+# The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
+# tiles of TILE >> (k - 1) px, so that each 1024 px block (the default) writes whole tiles
+# of every level (no tile read back and merged).
+LEVEL_OPTIONS = {"driver": "GTiff", "tiled": True, "bigtiff": "IF_SAFER"}
 STAGING_PREFIX = ".snowmap-staging-"
 SET_PREFIX = ".snowmap-set-"        # a verified set, committed once CURRENT points at it
 CURRENT = ".snowmap-current"        # link to the committed set; every final name links through it
@@ -185,12 +187,19 @@ class OutputSet:
 
     Notes
     -----
-    On a clean exit of the ``with`` block the staged bands are finished a few at a time
-    (GDAL releases the GIL): the overviews of each are computed from its staged file in one
-    pass (the top-left pixel of each 2 x 2 for categorical bands, the mean of the valid
-    pixels for continuous ones), and GDAL's COG driver writes the band and these overviews
-    in one pass (``compress``, floating-point predictor on floats, 512 px tiles). Each COG
-    is checked (size, type, CRS, COG layout, every tile of every level within the file).
+    Each window written is also halved into every overview level of its product (the
+    top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the valid
+    pixels for continuous ones), staged in files of their own: the staged band is never
+    read back for them. A product written in windows that do not cover whole cells of the
+    coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
+    overviews from its staged band at the end instead. On a clean exit of the ``with``
+    block the staged bands are finished a few at a time (GDAL releases the GIL): GDAL's COG
+    driver writes each band and its overviews in one pass (``compress``, floating-point
+    predictor on floats, 512 px tiles). It needs every overview before it writes: a COG
+    stores the overviews' tiles ahead of the full-resolution ones (smallest level first,
+    as COG readers and validators require), so no file can be written while the windows
+    still come. Each COG is checked (size, type, CRS, COG layout, every tile of every
+    level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
@@ -257,6 +266,11 @@ class OutputSet:
         self._staging: Path | None = None
         self._links = True
         self._datasets: dict[str, object] = {}
+        # Each product's overview levels, computed from its windows as they are written;
+        # None once a window is not aligned on the coarsest level's cells (the overviews
+        # are then computed from the staged band at the end).
+        self._levels: dict[str, list | None] = {}
+        self._overviews = _overview_count(grid.width, grid.height)
         self._written = dict.fromkeys(self.specs, 0)
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
@@ -323,6 +337,7 @@ class OutputSet:
             self._links = _symlinks_work(self._staging)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
+                self._levels[name] = self._open_levels(name, spec)
         except BaseException as exc:
             self._discard()
             self._release_lock(remove_file=bool(self._created))
@@ -387,10 +402,19 @@ class OutputSet:
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
+        pieces = self._overview_pieces(window, values, spec)
         with self._lock:
             try:
                 _step(f"write {name}")
                 self._datasets[name].write(values, 1, window=window)
+                levels = self._levels.get(name)
+                if levels is not None and pieces is None:
+                    self._drop_levels(name)
+                elif levels is not None:
+                    for k, (out, piece) in enumerate(zip(levels, pieces), 1):
+                        out.write(piece, 1, window=Window(int(window.col_off) >> k,
+                                                          int(window.row_off) >> k,
+                                                          piece.shape[1], piece.shape[0]))
             except WRITE_ERRORS as exc:
                 raise self._failed(exc) from None
             self._written[name] += values.size
@@ -433,9 +457,7 @@ class OutputSet:
                            f"({reason}); nothing was replaced")
 
     def _open_staged(self, name, spec):
-        raw = self.grid.width * self.grid.height * sum(np.dtype(s.dtype).itemsize
-                                                       for s in self.specs.values())
-        options = {**STAGING_OPTIONS, **(STAGING_COMPRESSED if raw > STAGING_RAW_MAX else {})}
+        options = {**STAGING_OPTIONS, **self._staging_options()}
         ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
@@ -448,6 +470,62 @@ class OutputSet:
         if spec.colors:
             ds.write_colormap(1, dict(spec.colors))
         return ds
+
+    def _staging_options(self) -> dict:
+        raw = self.grid.width * self.grid.height * sum(np.dtype(s.dtype).itemsize
+                                                       for s in self.specs.values())
+        return STAGING_COMPRESSED if raw > STAGING_RAW_MAX else {}
+
+    def _level_paths(self, name) -> list[Path]:
+        return [self._staging / f"{name}.ovr{k}.tif" for k in range(1, self._overviews + 1)]
+
+    def _open_levels(self, name, spec) -> list:
+        """The overview files of product ``name``, written as its windows are."""
+        sizes, (width, height) = [], (self.grid.width, self.grid.height)
+        for _ in range(self._overviews):
+            width, height = -(-width // 2), -(-height // 2)
+            sizes.append((width, height))
+        levels = []
+        try:
+            for k, (path, (w, h)) in enumerate(zip(self._level_paths(name), sizes), 1):
+                tile = max(16, TILE >> (k - 1))
+                levels.append(rasterio.open(
+                    path, "w", width=w, height=h, count=1, dtype=spec.dtype, crs=self.grid.crs,
+                    transform=self.grid.transform @ Affine.scale(2 ** k), blockxsize=tile,
+                    blockysize=tile, **LEVEL_OPTIONS, **self._staging_options()))
+        except BaseException:
+            for ds in levels:
+                with contextlib.suppress(*WRITE_ERRORS):
+                    ds.close()
+            raise
+        return levels
+
+    def _overview_pieces(self, window, values, spec) -> list[np.ndarray] | None:
+        """The overview levels of one window, or None when the window does not cover
+        whole cells of the coarsest level (its cells would take pixels of other windows)."""
+        if not self._overviews:
+            return []
+        unit = 1 << self._overviews
+        col, row = int(window.col_off), int(window.row_off)
+        width, height = values.shape[1], values.shape[0]
+        if col % unit or row % unit or (width % unit and col + width != self.grid.width) \
+                or (height % unit and row + height != self.grid.height):
+            return None
+        pieces = []
+        for _ in range(self._overviews):
+            values = _halve(values, spec)
+            pieces.append(values)
+        return pieces
+
+    def _drop_levels(self, name) -> None:
+        """Stop computing ``name``'s overviews from its windows (called holding the lock)."""
+        levels, self._levels[name] = self._levels[name], None
+        for ds in levels:
+            with contextlib.suppress(*WRITE_ERRORS):
+                ds.close()
+        for path in self._level_paths(name):
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
 
     def _update_range(self, name, values, spec):
         if values.dtype.kind == "f" and math.isnan(spec.nodata):
@@ -488,10 +566,11 @@ class OutputSet:
         for name in self.specs:
             # GDAL writes the last blocks when a file is closed, and a full disk there is
             # only logged: a tile it could not write would read back as zeros.
-            staged = self._staging / f"{name}.staged.tif"
-            with rasterio.open(staged) as ds:
-                if problem := _tile_outside(ds, staged.stat().st_size):
-                    raise OSError(f"staged band {name}: {problem}")
+            streamed = self._level_paths(name) if self._levels[name] is not None else []
+            for staged in (self._staging / f"{name}.staged.tif", *streamed):
+                with rasterio.open(staged) as ds:
+                    if problem := _tile_outside(ds, staged.stat().st_size):
+                        raise OSError(f"staged band {name}: {problem}")
         # Several products at a time: the single-threaded stretches of one (its overviews,
         # GDAL's layout) leave the cores to the others. The widest types start first.
         order = sorted(self.specs, key=lambda n: -np.dtype(self.specs[n].dtype).itemsize)
@@ -621,7 +700,10 @@ class OutputSet:
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
-        levels = _write_overviews(staged, spec, _overview_count(self.grid.width, self.grid.height))
+        if self._levels[name] is not None:
+            levels = self._level_paths(name)  # computed from the windows
+        else:
+            levels = _write_overviews(staged, spec, self._overviews)
         source = self._staging / f"{name}.vrt"
         _source_vrt(staged, source, spec.categories, levels)
         options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
@@ -681,8 +763,12 @@ class OutputSet:
         """Close every staged file (GDAL writes its last blocks then), then raise the
         first failure."""
         datasets, self._datasets = self._datasets, {}
+        levels = [ds for streamed in self._levels.values() for ds in streamed or ()]
+        # Closed: a product's streamed levels are its files now ([]), None stays None.
+        self._levels = {name: None if streamed is None else []
+                        for name, streamed in self._levels.items()}
         failure = None
-        for ds in datasets.values():
+        for ds in [*datasets.values(), *levels]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -880,7 +966,8 @@ def _mean_2x2(values, nodata, rounded, out):
 
 def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
     """Write ``count`` overviews of ``staged`` (each half the previous one) to files next
-    to it, in one pass over it in strips of rows; their paths, largest first."""
+    to it, in one pass over it in strips of rows; their paths, largest first. For a
+    product whose windows did not allow computing them as they were written."""
     if count == 0:
         return []
     paths = [staged.with_name(f"{staged.stem}.ovr{k}.tif") for k in range(1, count + 1)]

@@ -468,3 +468,35 @@ def test_an_overview_is_the_mean_of_the_valid_pixels_of_each_cell(dtype, nodata)
             want = nodata if valid.size == 0 else valid.mean()
             want = np.rint(want) if dtype == "uint16" else want
             np.testing.assert_equal(got[i, j], np.asarray(want).astype(dtype))
+
+
+def test_overviews_from_the_windows_equal_those_from_the_staged_band(tmp_path):
+    # 512 px windows cover whole cells of the coarsest level (2 levels: 4 x 4 px): their
+    # overviews are computed as they are written. 90 px windows cut cells: the band's
+    # overviews come from the staged band at the end. Both are the same, bit for bit.
+    rng = np.random.default_rng(3)
+    values = {"speed": rng.uniform(0, 40, (900, 1100)).astype(np.float32),
+              "sinkage": rng.uniform(0, 1, (900, 1100)).astype(np.float32),
+              "nogo": rng.integers(0, 2, (900, 1100)).astype(np.uint8),
+              "reason": rng.integers(0, 4, (900, 1100)).astype(np.uint8)}
+    values["speed"][rng.random((900, 1100)) < 0.2] = np.nan
+    values["sinkage"][rng.random((900, 1100)) < 0.2] = -9999.0
+    levels = {}
+    for block in (512, 90):
+        with OutputSet(tmp_path / str(block), GRID, SPECS, TAGS) as out:
+            for w in windows(GRID, block):
+                for name, band in values.items():
+                    out.write(name, w, band[w.toslices()])
+            streamed = {name: out._levels[name] is not None for name in SPECS}
+        assert all(streamed.values()) == (block == 512)
+        for name in SPECS:
+            with rasterio.open(tmp_path / str(block) / f"{name}.tif") as ds:
+                assert len(ds.overviews(1)) == 2
+                np.testing.assert_array_equal(ds.read(1), values[name])
+            for level in range(2):
+                with rasterio.open(tmp_path / str(block) / f"{name}.tif",
+                                   overview_level=level) as ds:
+                    levels[block, name, level] = ds.read(1)
+    for name in SPECS:
+        for level in range(2):
+            np.testing.assert_array_equal(levels[512, name, level], levels[90, name, level])

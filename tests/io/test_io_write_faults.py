@@ -146,11 +146,12 @@ def test_a_cog_cut_short_by_a_full_disk_is_never_committed(earlier, hook):
     assert digest(folder) == before
 
 
-@pytest.mark.parametrize("size, phase", [("2m", "staging"), ("6m", "converting")])
+@pytest.mark.parametrize("size, phase", [("2m", "staging"), ("7m", "converting")])
 def test_a_real_full_disk(tmp_path, monkeypatch, size, phase):
     # A small tmpfs: run 1 (two products of 300 x 200, staged in 1.3 MB, committed in a few
-    # kB) fits; run 2 (three noise products of 1024 x 512, 4.5 MB staged uncompressed, then
-    # converted to COGs as large) fills it while staging (2 MB) or while converting (6 MB).
+    # kB) fits; run 2 (three noise products of 1024 x 512, 4.5 MB staged uncompressed
+    # plus their overview levels, 1.1 MB, then converted to COGs as large) fills it while
+    # staging (2 MB) or while converting (7 MB).
     # Needs root and mount.
     disk = tmp_path / "disk"
     disk.mkdir()
@@ -163,13 +164,13 @@ def test_a_real_full_disk(tmp_path, monkeypatch, size, phase):
         before = digest(disk / "out")
         steps = []
         monkeypatch.setattr(write_module, "fault_hook", steps.append)
-        overviews = write_module._write_overviews  # called once a band is staged in full
+        to_cog = OutputSet._to_cog  # called once every band is staged in full
 
-        def converting(*args):
+        def converting(self, *args):
             steps.append("overviews")
-            return overviews(*args)
+            return to_cog(self, *args)
 
-        monkeypatch.setattr(write_module, "_write_overviews", converting)
+        monkeypatch.setattr(OutputSet, "_to_cog", converting)
         big = Grid(GRID.crs, GRID.transform, 1024, 512)
         with pytest.raises(OutputError, match="writing the outputs failed"):
             write_set(disk / "out", 2, specs=WIDER, grid=big, noise=True)
