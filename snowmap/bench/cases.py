@@ -328,7 +328,7 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
         return call
 
     copy, verify, commit = rasterio.shutil.copy, OutputSet._verify, OutputSet._commit
-    patched = {"_write_overviews": write_module._write_overviews, "_fsync": write_module._fsync}
+    patched = {"_fsync": write_module._fsync}
 
     def cog_copy(source, target, *args, **kw):
         return (timed("_cog_copy", copy) if kw.get("driver") == "COG" else copy)(
