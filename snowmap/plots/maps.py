@@ -46,6 +46,7 @@ REASON_LABELS = {REASON_TRACTION: "NOGO: traction (pull < resistance)",
                  REASON_BELLY: "NOGO: belly (rut > clearance)",
                  REASON_TORQUE: "NOGO: torque (motors too weak)"}
 HATCH = "//"
+HATCH_BAND_ROWS = 128  # rows of the preview hatched at a time
 DPI = 110
 TITLE_PT = 12
 
@@ -222,12 +223,21 @@ def _hatch(ax, preview, mask) -> None:
     # Pixel edges, padded by a pixel of False, so the contour follows the pixel borders.
     xs = np.linspace(t.c, t.c + t.a * cols * preview.step, cols + 1)
     ys = np.linspace(t.f, t.f + t.e * rows * preview.step, rows + 1)
-    grid = np.zeros((2 * rows + 2, 2 * cols + 2))
-    grid[1:-1, 1:-1] = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
     gx = np.concatenate([[xs[0]], np.repeat(xs, 2)[1:-1], [xs[-1]]])
-    gy = np.concatenate([[ys[0]], np.repeat(ys, 2)[1:-1], [ys[-1]]])
-    with plt.rc_context({"hatch.color": "#444444", "hatch.linewidth": 0.5}):
-        ax.contourf(gx, gy, grid, levels=[0.5, 1.5], colors="none", hatches=[HATCH])
+    # In bands of rows, each band's grids freed once contoured: the whole doubled mask's
+    # contour set held ~300 MiB (most of a run's peak memory); the bands meet on pixel edges.
+    for top in range(0, rows, HATCH_BAND_ROWS):
+        band = mask[top:top + HATCH_BAND_ROWS]
+        if not band.any():
+            continue
+        grid = np.zeros((2 * band.shape[0] + 2, 2 * cols + 2))
+        grid[1:-1, 1:-1] = np.repeat(np.repeat(band, 2, axis=0), 2, axis=1)
+        edges = ys[top:top + band.shape[0] + 1]
+        gy = np.concatenate([[edges[0]], np.repeat(edges, 2)[1:-1], [edges[-1]]])
+        with plt.rc_context({"hatch.color": "#444444", "hatch.linewidth": 0.5}):
+            cs = ax.contourf(gx, gy, grid, levels=[0.5, 1.5], colors="none", hatches=[HATCH])
+        # The contour set keeps its generator (the band's grids) for labels we never draw.
+        cs._contour_generator = None
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
 
