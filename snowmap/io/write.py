@@ -719,6 +719,7 @@ class OutputSet:
                     path.unlink()
         _step(f"converted {name}")
         self._verify(name, spec, cog)
+        _fsync(cog)  # now, on this thread, while other products are compressed
 
     def _verify(self, name, spec, cog):
         """Check a finished COG: GDAL can report success on a full disk and leave a
@@ -944,10 +945,24 @@ def _halve(values: np.ndarray, spec: ProductSpec) -> np.ndarray:
 @numba.njit(cache=True, nogil=True)
 def _mean_2x2(values, nodata, rounded, out):
     """Mean of the valid pixels (not NaN, not ``nodata``) of each 2 x 2 cell of ``values``
-    into ``out`` (a cell cut by the last row or column has fewer); ``nodata`` where none."""
+    into ``out`` (a cell cut by the last row or column has fewer); ``nodata`` where none.
+    The whole cells first, in a loop without bounds (it vectorises), then the cut ones;
+    every cell sums its pixels row by row, left to right."""
     height, width = values.shape
+    for i in range(height // 2):
+        for j in range(width // 2):
+            total = 0.0
+            count = 0
+            for v in (values[2 * i, 2 * j], values[2 * i, 2 * j + 1],
+                      values[2 * i + 1, 2 * j], values[2 * i + 1, 2 * j + 1]):
+                if v == v and v != nodata:
+                    total += v
+                    count += 1
+            out[i, j] = _cell_mean(total, count, nodata, rounded)
     for i in range(out.shape[0]):
         for j in range(out.shape[1]):
+            if 2 * i + 1 < height and 2 * j + 1 < width:
+                continue  # a whole cell, done above
             total = 0.0
             count = 0
             for y in range(2 * i, min(2 * i + 2, height)):
@@ -956,12 +971,16 @@ def _mean_2x2(values, nodata, rounded, out):
                     if v == v and v != nodata:
                         total += v
                         count += 1
-            if count == 0:
-                out[i, j] = nodata
-            elif rounded:
-                out[i, j] = np.rint(total / count)
-            else:
-                out[i, j] = total / count
+            out[i, j] = _cell_mean(total, count, nodata, rounded)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cell_mean(total, count, nodata, rounded):
+    if count == 0:
+        return nodata
+    if rounded:
+        return np.rint(total / count)
+    return total / count
 
 
 def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
