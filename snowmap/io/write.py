@@ -67,7 +67,7 @@ STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
 # The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
 # tiles of TILE >> (k - 1) px, so that each 1024 px block (the default) writes whole tiles
 # of every level (no tile read back and merged).
-LEVEL_OPTIONS = {"driver": "GTiff", "tiled": True, "bigtiff": "IF_SAFER"}
+LEVEL_OPTIONS = {"driver": "GTiff", "tiled": True, "interleave": "band", "bigtiff": "IF_SAFER"}
 STAGING_PREFIX = ".snowmap-staging-"
 SET_PREFIX = ".snowmap-set-"        # a verified set, committed once CURRENT points at it
 CURRENT = ".snowmap-current"        # link to the committed set; every final name links through it
@@ -266,11 +266,20 @@ class OutputSet:
         self._staging: Path | None = None
         self._links = True
         self._datasets: dict[str, object] = {}
-        # Each product's overview levels, computed from its windows as they are written;
-        # None once a window is not aligned on the coarsest level's cells (the overviews
-        # are then computed from the staged band at the end).
-        self._levels: dict[str, list | None] = {}
+        # The overview levels, computed from the windows as they are written, in one file
+        # per level and dtype with a band per product of that dtype (few open files: each
+        # holds a compressor and a tile buffer). A product leaves ``_streamed`` once a
+        # window is not aligned on the coarsest level's cells: its overviews are then
+        # computed from its staged band at the end.
         self._overviews = _overview_count(grid.width, grid.height)
+        groups: dict[str, list[str]] = {}
+        for name, spec in self.specs.items():
+            groups.setdefault(spec.dtype, []).append(name)
+        self._band = {name: (dtype, band) for dtype, names in groups.items()
+                      for band, name in enumerate(names, 1)}
+        self._levels: dict[str, list] = {}     # dtype -> open level files while writing
+        self._unfinished = {dtype: len(names) for dtype, names in groups.items()}
+        self._streamed = set(self.specs) if self._overviews else set()
         self._written = dict.fromkeys(self.specs, 0)
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
@@ -337,7 +346,8 @@ class OutputSet:
             self._links = _symlinks_work(self._staging)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
-                self._levels[name] = self._open_levels(name, spec)
+            for dtype, count in self._unfinished.items():
+                self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
             self._discard()
             self._release_lock(remove_file=bool(self._created))
@@ -407,14 +417,14 @@ class OutputSet:
             try:
                 _step(f"write {name}")
                 self._datasets[name].write(values, 1, window=window)
-                levels = self._levels.get(name)
-                if levels is not None and pieces is None:
-                    self._drop_levels(name)
-                elif levels is not None:
-                    for k, (out, piece) in enumerate(zip(levels, pieces), 1):
-                        out.write(piece, 1, window=Window(int(window.col_off) >> k,
-                                                          int(window.row_off) >> k,
-                                                          piece.shape[1], piece.shape[0]))
+                if pieces is None:
+                    self._streamed.discard(name)
+                elif name in self._streamed:
+                    dtype, band = self._band[name]
+                    for k, (out, piece) in enumerate(zip(self._levels[dtype], pieces), 1):
+                        out.write(piece, band, window=Window(int(window.col_off) >> k,
+                                                             int(window.row_off) >> k,
+                                                             piece.shape[1], piece.shape[0]))
             except WRITE_ERRORS as exc:
                 raise self._failed(exc) from None
             self._written[name] += values.size
@@ -476,21 +486,22 @@ class OutputSet:
                                                        for s in self.specs.values())
         return STAGING_COMPRESSED if raw > STAGING_RAW_MAX else {}
 
-    def _level_paths(self, name) -> list[Path]:
-        return [self._staging / f"{name}.ovr{k}.tif" for k in range(1, self._overviews + 1)]
+    def _level_paths(self, dtype) -> list[Path]:
+        return [self._staging / f"{STAGING_PREFIX}overviews-{dtype}-{k}.tif"
+                for k in range(1, self._overviews + 1)]
 
-    def _open_levels(self, name, spec) -> list:
-        """The overview files of product ``name``, written as its windows are."""
+    def _open_levels(self, dtype, bands) -> list:
+        """The overview files of the products of ``dtype``, written as their windows are."""
         sizes, (width, height) = [], (self.grid.width, self.grid.height)
         for _ in range(self._overviews):
             width, height = -(-width // 2), -(-height // 2)
             sizes.append((width, height))
         levels = []
         try:
-            for k, (path, (w, h)) in enumerate(zip(self._level_paths(name), sizes), 1):
+            for k, (path, (w, h)) in enumerate(zip(self._level_paths(dtype), sizes), 1):
                 tile = max(16, TILE >> (k - 1))
                 levels.append(rasterio.open(
-                    path, "w", width=w, height=h, count=1, dtype=spec.dtype, crs=self.grid.crs,
+                    path, "w", width=w, height=h, count=bands, dtype=dtype, crs=self.grid.crs,
                     transform=self.grid.transform @ Affine.scale(2 ** k), blockxsize=tile,
                     blockysize=tile, **LEVEL_OPTIONS, **self._staging_options()))
         except BaseException:
@@ -517,15 +528,16 @@ class OutputSet:
             pieces.append(values)
         return pieces
 
-    def _drop_levels(self, name) -> None:
-        """Stop computing ``name``'s overviews from its windows (called holding the lock)."""
-        levels, self._levels[name] = self._levels[name], None
-        for ds in levels:
-            with contextlib.suppress(*WRITE_ERRORS):
-                ds.close()
-        for path in self._level_paths(name):
-            with contextlib.suppress(FileNotFoundError):
-                path.unlink()
+    def _finished(self, name) -> None:
+        """A product is converted (or failed): the last of its dtype frees their overviews."""
+        dtype = self.specs[name].dtype
+        with self._lock:
+            self._unfinished[dtype] -= 1
+            last = self._unfinished[dtype] == 0
+        if last:
+            for path in self._level_paths(dtype):
+                with contextlib.suppress(FileNotFoundError):
+                    path.unlink()
 
     def _update_range(self, name, values, spec):
         if values.dtype.kind == "f" and math.isnan(spec.nodata):
@@ -566,10 +578,13 @@ class OutputSet:
         for name in self.specs:
             # GDAL writes the last blocks when a file is closed, and a full disk there is
             # only logged: a tile it could not write would read back as zeros.
-            streamed = self._level_paths(name) if self._levels[name] is not None else []
-            for staged in (self._staging / f"{name}.staged.tif", *streamed):
+            dtype, band = self._band[name]
+            files = [(self._staging / f"{name}.staged.tif", 1)]
+            if name in self._streamed:
+                files += [(path, band) for path in self._level_paths(dtype)]
+            for staged, bidx in files:
                 with rasterio.open(staged) as ds:
-                    if problem := _tile_outside(ds, staged.stat().st_size):
+                    if problem := _tile_outside(ds, staged.stat().st_size, bidx):
                         raise OSError(f"staged band {name}: {problem}")
         # Several products at a time: the single-threaded stretches of one (its overviews,
         # GDAL's layout) leave the cores to the others. The widest types start first.
@@ -700,23 +715,28 @@ class OutputSet:
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
-        if self._levels[name] is not None:
-            levels = self._level_paths(name)  # computed from the windows
-        else:
-            levels = _write_overviews(staged, spec, self._overviews)
-        source = self._staging / f"{name}.vrt"
-        _source_vrt(staged, source, spec.categories, levels)
-        options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
-        if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
-            options["PREDICTOR"] = "FLOATING_POINT"
-        # AUTO takes the source's overviews as they are; NONE where there are none to take.
-        options["OVERVIEWS"] = "AUTO" if levels else "NONE"
+        own = []  # overview files of this product alone
         try:
+            if name in self._streamed:  # computed from the windows
+                dtype, band = self._band[name]
+                # GDAL copies an overview's whole dataset: a one-band VRT of each level
+                own = levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
+                                for k, path in enumerate(self._level_paths(dtype), 1)]
+            else:
+                own = levels = _write_overviews(staged, spec, self._overviews)
+            source = self._staging / f"{name}.vrt"
+            _source_vrt(staged, source, spec.categories, levels)
+            options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
+            if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
+                options["PREDICTOR"] = "FLOATING_POINT"
+            # AUTO takes the source's overviews as they are; NONE where there are none.
+            options["OVERVIEWS"] = "AUTO" if levels else "NONE"
             rasterio.shutil.copy(source, cog, driver="COG", **options)
         finally:
-            for path in (source, staged, *levels):  # free the disk before the next product
+            for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
                     path.unlink()
+            self._finished(name)
         _step(f"converted {name}")
         self._verify(name, spec, cog)
         _fsync(cog)  # now, on this thread, while other products are compressed
@@ -764,10 +784,7 @@ class OutputSet:
         """Close every staged file (GDAL writes its last blocks then), then raise the
         first failure."""
         datasets, self._datasets = self._datasets, {}
-        levels = [ds for streamed in self._levels.values() for ds in streamed or ()]
-        # Closed: a product's streamed levels are its files now ([]), None stays None.
-        self._levels = {name: None if streamed is None else []
-                        for name, streamed in self._levels.items()}
+        levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
         failure = None
         for ds in [*datasets.values(), *levels]:
             try:
@@ -795,13 +812,14 @@ class OutputSet:
                 shutil.rmtree(staging, ignore_errors=True)
 
 
-def _tile_outside(ds, file_size: int) -> str | None:
-    """Which tile of a GeoTIFF level (``ds``) is missing or ends past ``file_size``, if any."""
-    height, width = ds.block_shapes[0]
+def _tile_outside(ds, file_size: int, bidx: int = 1) -> str | None:
+    """Which tile of band ``bidx`` of a GeoTIFF level (``ds``) is missing or ends past
+    ``file_size``, if any."""
+    height, width = ds.block_shapes[bidx - 1]
     for row in range(-(-ds.height // height)):
         for col in range(-(-ds.width // width)):
-            offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=1)
-            size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=1)
+            offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=bidx)
+            size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=bidx)
             if not offset or not size or int(offset) + int(size) > file_size:
                 return f"tile {row}, {col} of the {ds.width} x {ds.height} level is cut off"
     return None
@@ -898,6 +916,20 @@ def write_json_atomic(path, obj) -> None:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _band_vrt(path: Path, band: int, vrt: Path) -> Path:
+    """Write ``vrt``, a VRT of band ``band`` of the GeoTIFF ``path`` alone; its path."""
+    rasterio.shutil.copy(path, vrt, driver="VRT")
+    tree = ET.parse(vrt)
+    root = tree.getroot()
+    for element in root.findall("VRTRasterBand"):
+        if element.get("band") == str(band):
+            element.set("band", "1")
+        else:
+            root.remove(element)
+    tree.write(vrt, encoding="utf-8")
+    return vrt
 
 
 def _source_vrt(staged, vrt, categories, levels):

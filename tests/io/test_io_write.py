@@ -487,7 +487,7 @@ def test_overviews_from_the_windows_equal_those_from_the_staged_band(tmp_path):
             for w in windows(GRID, block):
                 for name, band in values.items():
                     out.write(name, w, band[w.toslices()])
-            streamed = {name: out._levels[name] is not None for name in SPECS}
+            streamed = {name: name in out._streamed for name in SPECS}
         assert all(streamed.values()) == (block == 512)
         for name in SPECS:
             with rasterio.open(tmp_path / str(block) / f"{name}.tif") as ds:
