@@ -305,8 +305,7 @@ def raw_floor(inputs: FloorInputs, output: Path) -> float:
 
 # Where an OutputSet's time goes: the steps timed by io_floor_breakdown (seconds summed
 # over the threads that finish the products in parallel).
-BREAKDOWN_STEPS = (("_write_overviews", "overviews computed from the staged band"),
-                   ("_cog_copy", "GDAL COG driver: compression and layout, one pass"),
+BREAKDOWN_STEPS = (("_cog_copy", "GDAL COG driver: compression and layout, one pass"),
                    ("_verify", "check of every tile of every level"),
                    ("_fsync", "fsync of the set"))
 
@@ -330,7 +329,7 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
         return call
 
     copy, verify, commit = rasterio.shutil.copy, OutputSet._verify, OutputSet._commit
-    patched = {"_write_overviews": write_module._write_overviews, "_fsync": write_module._fsync}
+    patched = {"_fsync": write_module._fsync}
 
     def cog_copy(source, target, *args, **kw):
         return (timed("_cog_copy", copy) if kw.get("driver") == "COG" else copy)(
@@ -431,7 +430,7 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         "",
         "| step | " + " | ".join(f"{s}^2 [s]" for s in rows) + " |",
         "|---|" + "---|" * len(rows),
-        "| reading the inputs, staging the windows (uncompressed tiles) | "
+        "| reading the inputs, staging the windows and their overviews (uncompressed tiles) | "
         + " | ".join(f"{r['steps']['windows']:.1f}" for r in rows.values()) + " |",
         *[f"| {label} | " + " | ".join(f"{r['steps'][key]:.1f}" for r in rows.values()) + " |"
           for key, label in BREAKDOWN_STEPS],

@@ -64,8 +64,10 @@ STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blocky
                    "bigtiff": "IF_SAFER"}
 STAGING_RAW_MAX = 4 << 30
 STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
-# The overview levels, computed here and handed to GDAL's COG driver (in strips of rows).
-LEVEL_OPTIONS = {"driver": "GTiff", "bigtiff": "IF_SAFER"}
+# The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
+# tiles of TILE >> (k - 1) px, so that each 1024 px block (the default) writes whole tiles
+# of every level (no tile read back and merged).
+LEVEL_OPTIONS = {"driver": "GTiff", "tiled": True, "interleave": "band", "bigtiff": "IF_SAFER"}
 STAGING_PREFIX = ".snowmap-staging-"
 SET_PREFIX = ".snowmap-set-"        # a verified set, committed once CURRENT points at it
 CURRENT = ".snowmap-current"        # link to the committed set; every final name links through it
@@ -193,12 +195,19 @@ class OutputSet:
 
     Notes
     -----
-    On a clean exit of the ``with`` block the staged bands are finished a few at a time
-    (GDAL releases the GIL): the overviews of each are computed from its staged file in one
-    pass (the top-left pixel of each 2 x 2 for categorical bands, the mean of the valid
-    pixels for continuous ones), and GDAL's COG driver writes the band and these overviews
-    in one pass (``compress``, floating-point predictor on floats, 512 px tiles). Each COG
-    is checked (size, type, CRS, COG layout, every tile of every level within the file).
+    Each window written is also halved into every overview level of its product (the
+    top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the valid
+    pixels for continuous ones), staged in files of their own: the staged band is never
+    read back for them. A product written in windows that do not cover whole cells of the
+    coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
+    overviews from its staged band at the end instead. On a clean exit of the ``with``
+    block the staged bands are finished a few at a time (GDAL releases the GIL): GDAL's COG
+    driver writes each band and its overviews in one pass (``compress``, floating-point
+    predictor on floats, 512 px tiles). It needs every overview before it writes: a COG
+    stores the overviews' tiles ahead of the full-resolution ones (smallest level first,
+    as COG readers and validators require), so no file can be written while the windows
+    still come. Each COG is checked (size, type, CRS, COG layout, every tile of every
+    level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
@@ -265,6 +274,20 @@ class OutputSet:
         self._staging: Path | None = None
         self._links = True
         self._datasets: dict[str, object] = {}
+        # The overview levels, computed from the windows as they are written, in one file
+        # per level and dtype with a band per product of that dtype (few open files: each
+        # holds a compressor and a tile buffer). A product leaves ``_streamed`` once a
+        # window is not aligned on the coarsest level's cells: its overviews are then
+        # computed from its staged band at the end.
+        self._overviews = _overview_count(grid.width, grid.height)
+        groups: dict[str, list[str]] = {}
+        for name, spec in self.specs.items():
+            groups.setdefault(spec.dtype, []).append(name)
+        self._band = {name: (dtype, band) for dtype, names in groups.items()
+                      for band, name in enumerate(names, 1)}
+        self._levels: dict[str, list] = {}     # dtype -> open level files while writing
+        self._unfinished = {dtype: len(names) for dtype, names in groups.items()}
+        self._streamed = set(self.specs) if self._overviews else set()
         self._written = dict.fromkeys(self.specs, 0)
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
@@ -331,6 +354,8 @@ class OutputSet:
             self._links = _symlinks_work(self._staging)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
+            for dtype, count in self._unfinished.items():
+                self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
             self._discard()
             self._release_lock(remove_file=bool(self._created))
@@ -395,10 +420,19 @@ class OutputSet:
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
+        pieces = self._overview_pieces(window, values, spec)
         with self._lock:
             try:
                 _step(f"write {name}")
                 self._datasets[name].write(values, 1, window=window)
+                if pieces is None:
+                    self._streamed.discard(name)
+                elif name in self._streamed:
+                    dtype, band = self._band[name]
+                    for k, (out, piece) in enumerate(zip(self._levels[dtype], pieces), 1):
+                        out.write(piece, band, window=Window(int(window.col_off) >> k,
+                                                             int(window.row_off) >> k,
+                                                             piece.shape[1], piece.shape[0]))
             except WRITE_ERRORS as exc:
                 raise self._failed(exc) from None
             self._written[name] += values.size
@@ -441,9 +475,7 @@ class OutputSet:
                            f"({reason}); nothing was replaced")
 
     def _open_staged(self, name, spec):
-        raw = self.grid.width * self.grid.height * sum(np.dtype(s.dtype).itemsize
-                                                       for s in self.specs.values())
-        options = {**STAGING_OPTIONS, **(STAGING_COMPRESSED if raw > STAGING_RAW_MAX else {})}
+        options = {**STAGING_OPTIONS, **self._staging_options()}
         ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
@@ -458,6 +490,64 @@ class OutputSet:
         if spec.colors:
             ds.write_colormap(1, dict(spec.colors))
         return ds
+
+    def _staging_options(self) -> dict:
+        raw = self.grid.width * self.grid.height * sum(np.dtype(s.dtype).itemsize
+                                                       for s in self.specs.values())
+        return STAGING_COMPRESSED if raw > STAGING_RAW_MAX else {}
+
+    def _level_paths(self, dtype) -> list[Path]:
+        return [self._staging / f"{STAGING_PREFIX}overviews-{dtype}-{k}.tif"
+                for k in range(1, self._overviews + 1)]
+
+    def _open_levels(self, dtype, bands) -> list:
+        """The overview files of the products of ``dtype``, written as their windows are."""
+        sizes, (width, height) = [], (self.grid.width, self.grid.height)
+        for _ in range(self._overviews):
+            width, height = -(-width // 2), -(-height // 2)
+            sizes.append((width, height))
+        levels = []
+        try:
+            for k, (path, (w, h)) in enumerate(zip(self._level_paths(dtype), sizes), 1):
+                tile = max(16, TILE >> (k - 1))
+                levels.append(rasterio.open(
+                    path, "w", width=w, height=h, count=bands, dtype=dtype, crs=self.grid.crs,
+                    transform=self.grid.transform @ Affine.scale(2 ** k), blockxsize=tile,
+                    blockysize=tile, **LEVEL_OPTIONS, **self._staging_options()))
+        except BaseException:
+            for ds in levels:
+                with contextlib.suppress(*WRITE_ERRORS):
+                    ds.close()
+            raise
+        return levels
+
+    def _overview_pieces(self, window, values, spec) -> list[np.ndarray] | None:
+        """The overview levels of one window, or None when the window does not cover
+        whole cells of the coarsest level (its cells would take pixels of other windows)."""
+        if not self._overviews:
+            return []
+        unit = 1 << self._overviews
+        col, row = int(window.col_off), int(window.row_off)
+        width, height = values.shape[1], values.shape[0]
+        if col % unit or row % unit or (width % unit and col + width != self.grid.width) \
+                or (height % unit and row + height != self.grid.height):
+            return None
+        pieces = []
+        for _ in range(self._overviews):
+            values = _halve(values, spec)
+            pieces.append(values)
+        return pieces
+
+    def _finished(self, name) -> None:
+        """A product is converted (or failed): the last of its dtype frees their overviews."""
+        dtype = self.specs[name].dtype
+        with self._lock:
+            self._unfinished[dtype] -= 1
+            last = self._unfinished[dtype] == 0
+        if last:
+            for path in self._level_paths(dtype):
+                with contextlib.suppress(FileNotFoundError):
+                    path.unlink()
 
     def _update_range(self, name, values, spec):
         if values.dtype.kind == "f" and math.isnan(spec.nodata):
@@ -498,10 +588,14 @@ class OutputSet:
         for name in self.specs:
             # GDAL writes the last blocks when a file is closed, and a full disk there is
             # only logged: a tile it could not write would read back as zeros.
-            staged = self._staging / f"{name}.staged.tif"
-            with rasterio.open(staged) as ds:
-                if problem := _tile_outside(ds, staged.stat().st_size):
-                    raise OSError(f"staged band {name}: {problem}")
+            dtype, band = self._band[name]
+            files = [(self._staging / f"{name}.staged.tif", 1)]
+            if name in self._streamed:
+                files += [(path, band) for path in self._level_paths(dtype)]
+            for staged, bidx in files:
+                with rasterio.open(staged) as ds:
+                    if problem := _tile_outside(ds, staged.stat().st_size, bidx):
+                        raise OSError(f"staged band {name}: {problem}")
         # Several products at a time: the single-threaded stretches of one (its overviews,
         # GDAL's layout) leave the cores to the others. The widest types start first.
         order = sorted(self.specs, key=lambda n: -np.dtype(self.specs[n].dtype).itemsize)
@@ -631,22 +725,31 @@ class OutputSet:
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
-        levels = _write_overviews(staged, spec, _overview_count(self.grid.width, self.grid.height))
-        source = self._staging / f"{name}.vrt"
-        _source_vrt(staged, source, spec.categories, levels)
-        options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
-        if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
-            options["PREDICTOR"] = "FLOATING_POINT"
-        # AUTO takes the source's overviews as they are; NONE where there are none to take.
-        options["OVERVIEWS"] = "AUTO" if levels else "NONE"
+        own = []  # overview files of this product alone
         try:
+            if name in self._streamed:  # computed from the windows
+                dtype, band = self._band[name]
+                # GDAL copies an overview's whole dataset: a one-band VRT of each level
+                own = levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
+                                for k, path in enumerate(self._level_paths(dtype), 1)]
+            else:
+                own = levels = _write_overviews(staged, spec, self._overviews)
+            source = self._staging / f"{name}.vrt"
+            _source_vrt(staged, source, spec.categories, levels)
+            options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
+            if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
+                options["PREDICTOR"] = "FLOATING_POINT"
+            # AUTO takes the source's overviews as they are; NONE where there are none.
+            options["OVERVIEWS"] = "AUTO" if levels else "NONE"
             rasterio.shutil.copy(source, cog, driver="COG", **options)
         finally:
-            for path in (source, staged, *levels):  # free the disk before the next product
+            for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
                     path.unlink()
+            self._finished(name)
         _step(f"converted {name}")
         self._verify(name, spec, cog)
+        _fsync(cog)  # now, on this thread, while other products are compressed
 
     def _verify(self, name, spec, cog):
         """Check a finished COG: GDAL can report success on a full disk and leave a
@@ -693,8 +796,9 @@ class OutputSet:
         """Close every staged file (GDAL writes its last blocks then), then raise the
         first failure."""
         datasets, self._datasets = self._datasets, {}
+        levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
         failure = None
-        for ds in datasets.values():
+        for ds in [*datasets.values(), *levels]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -720,13 +824,14 @@ class OutputSet:
                 shutil.rmtree(staging, ignore_errors=True)
 
 
-def _tile_outside(ds, file_size: int) -> str | None:
-    """Which tile of a GeoTIFF level (``ds``) is missing or ends past ``file_size``, if any."""
-    height, width = ds.block_shapes[0]
+def _tile_outside(ds, file_size: int, bidx: int = 1) -> str | None:
+    """Which tile of band ``bidx`` of a GeoTIFF level (``ds``) is missing or ends past
+    ``file_size``, if any."""
+    height, width = ds.block_shapes[bidx - 1]
     for row in range(-(-ds.height // height)):
         for col in range(-(-ds.width // width)):
-            offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=1)
-            size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=1)
+            offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=bidx)
+            size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=bidx)
             if not offset or not size or int(offset) + int(size) > file_size:
                 return f"tile {row}, {col} of the {ds.width} x {ds.height} level is cut off"
     return None
@@ -825,6 +930,20 @@ def write_json_atomic(path, obj) -> None:
         raise
 
 
+def _band_vrt(path: Path, band: int, vrt: Path) -> Path:
+    """Write ``vrt``, a VRT of band ``band`` of the GeoTIFF ``path`` alone; its path."""
+    rasterio.shutil.copy(path, vrt, driver="VRT")
+    tree = ET.parse(vrt)
+    root = tree.getroot()
+    for element in root.findall("VRTRasterBand"):
+        if element.get("band") == str(band):
+            element.set("band", "1")
+        else:
+            root.remove(element)
+    tree.write(vrt, encoding="utf-8")
+    return vrt
+
+
 def _source_vrt(staged, vrt, categories, levels):
     """A VRT of ``staged`` with the overview files ``levels`` and, for a categorical band,
     GDAL category names; the COG copy carries both over (GTiff keeps the names in a
@@ -870,10 +989,24 @@ def _halve(values: np.ndarray, spec: ProductSpec) -> np.ndarray:
 @numba.njit(cache=True, nogil=True)
 def _mean_2x2(values, nodata, rounded, out):
     """Mean of the valid pixels (not NaN, not ``nodata``) of each 2 x 2 cell of ``values``
-    into ``out`` (a cell cut by the last row or column has fewer); ``nodata`` where none."""
+    into ``out`` (a cell cut by the last row or column has fewer); ``nodata`` where none.
+    The whole cells first, in a loop without bounds (it vectorises), then the cut ones;
+    every cell sums its pixels row by row, left to right."""
     height, width = values.shape
+    for i in range(height // 2):
+        for j in range(width // 2):
+            total = 0.0
+            count = 0
+            for v in (values[2 * i, 2 * j], values[2 * i, 2 * j + 1],
+                      values[2 * i + 1, 2 * j], values[2 * i + 1, 2 * j + 1]):
+                if v == v and v != nodata:
+                    total += v
+                    count += 1
+            out[i, j] = _cell_mean(total, count, nodata, rounded)
     for i in range(out.shape[0]):
         for j in range(out.shape[1]):
+            if 2 * i + 1 < height and 2 * j + 1 < width:
+                continue  # a whole cell, done above
             total = 0.0
             count = 0
             for y in range(2 * i, min(2 * i + 2, height)):
@@ -882,17 +1015,22 @@ def _mean_2x2(values, nodata, rounded, out):
                     if v == v and v != nodata:
                         total += v
                         count += 1
-            if count == 0:
-                out[i, j] = nodata
-            elif rounded:
-                out[i, j] = np.rint(total / count)
-            else:
-                out[i, j] = total / count
+            out[i, j] = _cell_mean(total, count, nodata, rounded)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cell_mean(total, count, nodata, rounded):
+    if count == 0:
+        return nodata
+    if rounded:
+        return np.rint(total / count)
+    return total / count
 
 
 def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
     """Write ``count`` overviews of ``staged`` (each half the previous one) to files next
-    to it, in one pass over it in strips of rows; their paths, largest first."""
+    to it, in one pass over it in strips of rows; their paths, largest first. For a
+    product whose windows did not allow computing them as they were written."""
     if count == 0:
         return []
     paths = [staged.with_name(f"{staged.stem}.ovr{k}.tif") for k in range(1, count + 1)]
