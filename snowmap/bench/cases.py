@@ -41,6 +41,7 @@ from snowmap.io.slope import slope_horn
 from snowmap.io.write import OutputSet
 from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel, run_nrmm_block
 from snowmap.kernels.rover import run_rover_block
+from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
 from snowmap.physics.vectorise import VECTOR_WIDTH
 from snowmap.physics.wheel.rover import build_rover_table, rover_point
 from snowmap.rovers import load_rover
@@ -130,6 +131,10 @@ def kernel_throughput() -> Section:
     got = job.compute(arrays)  # compiles the kernel vectorised, or loads it from the cache
     expected = _numpy_chain(arrays, vehicle)
     kernel = _kernel_call(arrays, job)
+    # The same scene with its snow cut to the deepest the sinkage model was fitted on: what
+    # the kernel costs where neither the deep-snow bound nor the belly solver runs.
+    fitted = dict(arrays, depth_m=np.minimum(arrays["depth_m"], FIT_DEPTH_M))
+    kernel_fitted = _kernel_call(fitted, job)
     threads = numba.get_num_threads()
 
     def on_one_thread(call):
@@ -141,9 +146,10 @@ def kernel_throughput() -> Section:
                 numba.set_num_threads(threads)
         return run
 
-    seconds, seconds_1, seconds_job, seconds_np = best_of_interleaved(KERNEL_REPEATS, [
-        kernel, on_one_thread(kernel), lambda: job.compute(arrays),
-        lambda: _numpy_chain(arrays, vehicle)])
+    seconds, seconds_1, seconds_job, seconds_np, seconds_fit, seconds_fit_1 = best_of_interleaved(
+        KERNEL_REPEATS, [kernel, on_one_thread(kernel), lambda: job.compute(arrays),
+                         lambda: _numpy_chain(arrays, vehicle), kernel_fitted,
+                         on_one_thread(kernel_fitted)])
 
     mismatches = []
     # The NumPy chain has the seed's equations only (no deep-snow bound, no belly model):
@@ -152,9 +158,13 @@ def kernel_throughput() -> Section:
         if key in expected and not np.array_equal(values, expected[key],
                                                   equal_nan=values.dtype.kind == "f"):
             mismatches.append(output_name(*key))
-    rate, rate_1, rate_job, rate_np = (pixels / t / 1e6 for t in
-                                       (seconds, seconds_1, seconds_job, seconds_np))
+    rate, rate_1, rate_job, rate_np, rate_fit, rate_fit_1 = (
+        pixels / t / 1e6 for t in (seconds, seconds_1, seconds_job, seconds_np, seconds_fit,
+                                   seconds_fit_1))
     reasons = np.bincount(got["reason", "nochains"].ravel(), minlength=256)
+    deep = float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M))
+    belly = float(np.mean(got["belly_drag", "nochains"] > 0))
+    ns, ns_fit = seconds_1 * 1e9 / pixels, seconds_fit_1 * 1e9 / pixels
     met = rate >= 100.0 and rate / rate_np >= 10.0
     verdict = "met" if met else (
         "missed: " + "; ".join(([f"{rate:.1f} Mpx/s is short of 100 Mpx/s"] if rate < 100.0 else [])
@@ -176,6 +186,20 @@ def kernel_throughput() -> Section:
         f"| numba kernel | 1 | {seconds_1:.3f} | {rate_1:.1f} | {rate_1 / rate_np:.1f}x |",
         f"| `Job.compute`: allocates the outputs, adds the speed gain | {threads} | {seconds_job:.3f} | {rate_job:.1f} | {rate_job / rate_np:.1f}x |",
         f"| vectorised NumPy (`snowmap/bench/nrmm_numpy.py`) | 1 | {seconds_np:.3f} | {rate_np:.1f} | 1.0x |",
+        f"| numba kernel, the scene's snow cut to the fitted 64 cm | {threads} | {seconds_fit:.3f} | {rate_fit:.1f} | {rate_fit / rate_np:.1f}x |",
+        f"| numba kernel, snow cut to 64 cm | 1 | {seconds_fit_1:.3f} | {rate_fit_1:.1f} | {rate_fit_1 / rate_np:.1f}x |",
+        "",
+        f"What limits it: {deep:.0%} of this scene's pixels are deeper than the 64 cm the "
+        f"sinkage was fitted on, and on {belly:.1%} the HEMTT's belly touches the snow. On one "
+        f"thread a pixel costs {ns:.0f} ns here, against {ns_fit:.0f} ns with the same snow cut "
+        "to 64 cm, where only the vectorised passes run: the difference is the deep-snow "
+        "physics. Below 64 cm the pass of the pressure-bulb bound reads its bicubic table "
+        "(`physics/nrmm/sinkage.py`), which LLVM does not vectorise (it cannot bound the "
+        "table reads), and where the gear sinks past its clearance the belly equilibrium is "
+        "a root search of about 7 steps, each a gear and a belly sinkage (scalar, with early "
+        "exits): most of the difference, on a few per cent of the pixels. A cheaper map of "
+        "deep snow needs fewer belly steps (a per-vehicle start from a table in depth and "
+        "density) and a vectorised table read, not another instruction set.",
         "",
         f"Best of {KERNEL_REPEATS}, every timing of this figure taken in turns, so that a busy "
         "spell of the machine hits all alike. The goal is judged on the first row: the kernel, "
@@ -197,7 +221,9 @@ def kernel_throughput() -> Section:
         "these loops, so `snowmap.physics.vectorise` forces the vector width while numba compiles them; "
         "unforced, the same kernel ran 3.3x slower when this was measured.",
     ]
-    return Section("Kernel throughput of the NRMM chain", f"{rate:.1f} Mpx/s ({rate / rate_np:.1f}x NumPy)",
+    return Section("Kernel throughput of the NRMM chain",
+                   f"{rate:.1f} Mpx/s ({rate / rate_np:.1f}x NumPy); snow cut to the fitted 64 cm: "
+                   f"{rate_fit:.1f} Mpx/s",
                    ">= 100 Mpx/s and >= 10x NumPy", verdict, f"{BENCH} --only kernel", lines)
 
 
@@ -828,7 +854,6 @@ def _realisation_costs(strip_rows: int = 64, width: int = 1024,
     The strip is 8 bands of rows spread over 2048 rows, so its depths are the scene's."""
     from snowmap.families import load_model
     from snowmap.kernels.uncertainty import _perturb, input_deviates, run_uncertainty_block
-    from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
     from snowmap.scenario import Uncertainty
 
     family, record = load_model(VEHICLE)
