@@ -5,8 +5,9 @@ kernels inline physics from other files (``physics/`` into ``kernels/``), so aft
 or a ``git pull`` that changes only the physics, numba would load the old kernels, and a map
 would silently disagree with ``snowmap point``. So, unless ``NUMBA_CACHE_DIR`` is set,
 importing snowmap points numba's cache at ``$SNOWMAP_CACHE_DIR/numba/<digest>`` (default
-``~/.cache/snowmap``), the digest hashing every snowmap source file that uses numba: any
-change to them compiles afresh into a new folder. numba's own key still holds the CPU, so
+``~/.cache/snowmap``), the digest hashing every snowmap source file: any change compiles
+afresh into a new folder (compiled code also freezes constants of files that do not use
+numba themselves, such as ``codes.py``, so no file can be left out safely). numba's own key still holds the CPU, so
 one folder serves several CPUs. With ``SNOWMAP_CACHE_DIR`` empty numba keeps its default
 place (beside the sources), stale-prone as above.
 
@@ -26,13 +27,11 @@ DIGEST_CHARS = 16
 
 
 def compiled_sources_digest(package: Path = PACKAGE) -> str:
-    """Hex digest of every ``.py`` file under ``package`` that mentions numba, with its
-    relative path (a moved or renamed kernel is a change too)."""
+    """Hex digest of every ``.py`` file under ``package``, with its relative path (a moved or
+    renamed kernel is a change too)."""
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
-        text = path.read_bytes()
-        if b"numba" in text:
-            digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text)
+        digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:DIGEST_CHARS]
 
 

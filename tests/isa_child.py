@@ -16,6 +16,7 @@ import re
 import sys
 
 import numpy as np
+from asm import own_assembly
 
 from snowmap.codes import (
     MODEL_LEGACY,
@@ -93,7 +94,7 @@ def main(register: str, run: bool) -> int:
     counts = {}
     for name in PASSES:
         dispatcher = getattr(kernels, name)
-        asm = dispatcher.inspect_asm(dispatcher.signatures[0])
+        asm = own_assembly(dispatcher)  # the pass itself, not the functions it calls
         counts[name] = {"wide": packed(asm, register), "zmm": packed(asm, "zmm")}
     print(json.dumps({"packed": counts, "mismatches": found}))
     return 0

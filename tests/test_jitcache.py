@@ -1,4 +1,4 @@
-"""numba's cache follows every compiled source: an edit of the physics alone never loads the
+"""numba's cache follows every source: an edit of the physics alone never loads the
 old kernels (a map would no longer equal `snowmap point`)."""
 
 from __future__ import annotations
@@ -13,21 +13,25 @@ from snowmap.jitcache import compiled_sources_digest
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_digest_follows_the_numba_sources_only(tmp_path):
+def test_digest_follows_every_source(tmp_path):
     package = tmp_path / "pkg"
     (package / "physics").mkdir(parents=True)
     physics = package / "physics" / "law.py"
     physics.write_text("from numba import njit\n\n@njit(cache=True)\ndef f(x):\n    return x\n")
-    cli = package / "cli.py"
-    cli.write_text("print('no compiled code here')\n")
+    codes = package / "codes.py"  # no numba here, but compiled code freezes its constants
+    codes.write_text("GO = 0\n")
     before = compiled_sources_digest(package)
-    cli.write_text("print('other words')\n")
-    assert compiled_sources_digest(package) == before  # no recompile for a text change
+    codes.write_text("GO = 1\n")
+    assert compiled_sources_digest(package) != before
+    changed = compiled_sources_digest(package)
     physics.write_text(physics.read_text().replace("return x", "return 2 * x"))
-    assert compiled_sources_digest(package) != before  # a physics edit: a fresh folder
+    assert compiled_sources_digest(package) != changed
     changed = compiled_sources_digest(package)
     physics.rename(package / "physics" / "other.py")
     assert compiled_sources_digest(package) != changed
+    changed = compiled_sources_digest(package)
+    (package / "notes.txt").write_text("not a source")
+    assert compiled_sources_digest(package) == changed
 
 
 def _cache_dir_of_child(env) -> str:

@@ -8,6 +8,7 @@ import re
 import llvmlite.binding as llvm
 import numpy as np
 import pytest
+from asm import own_assembly
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -155,8 +156,9 @@ WIDE_PACKED_DOUBLE = re.compile(r"\bv(?:mul|add|sub)pd\s+%[yz]mm")
 # Not _bounded_pass (the deep-snow pass): its gathers from the bounded sinkage's tables keep
 # LLVM's loop vectoriser from proving the loop's memory accesses independent ("cannot
 # identify array bounds"), so it runs scalar, at ~100 ns a pixel (it never vectorised: until
-# the tables it called the belly solver, and this test found only the solver's own
-# vectorised 16-node loop linked into it).
+# the tables it called the belly solver, and this test, then reading the whole listing,
+# found only the solver's own vectorised 16-node loop linked beside it: now it reads the
+# pass's own assembly, tests/asm.py).
 @pytest.mark.parametrize("name", ["_fast_pass_updated", "_scenario_pass"])
 def test_the_nrmm_passes_compile_to_vector_code(name):
     # A fresh copy of the pass, compiled as run_nrmm_block compiles the kernel. A libm call,
@@ -173,7 +175,7 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
             np.zeros((1, len(kernels.FLOAT_PRODUCTS), 1, n), np.float32),
             np.zeros((1, len(kernels.CODE_PRODUCTS), 1, n), np.uint8), 0, 0)
     compile_vectorised(fresh, args)
-    assert WIDE_PACKED_DOUBLE.search(fresh.inspect_asm(fresh.signatures[0]))
+    assert WIDE_PACKED_DOUBLE.search(own_assembly(fresh))  # the pass's own loop, no callee
 
 
 def test_compiling_vectorised_prints_no_llvm_remarks(capfd):

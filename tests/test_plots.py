@@ -108,3 +108,29 @@ def test_each_range_the_map_leaves_is_listed_on_the_panel(tmp_path, monkeypatch)
     assert len(inset) == 1
     assert "sinkage_depth 34.9 %" in inset[0] and "mr_clearance 20.5 %" in inset[0]
     assert "mr_axles" not in inset[0]
+
+
+def test_a_large_mask_is_hatched_in_cells_that_miss_no_pixel():
+    from snowmap.plots import maps
+
+    class Axes:  # records what would be contoured
+        def contourf(self, x, y, grid, **_):
+            self.x, self.y, self.grid = x, y, grid
+
+        def set_xlim(self, *_):
+            pass
+
+        set_ylim = set_xlim
+
+    p = preview()
+    side = 3 * maps.HATCH_MAX_CELLS + 1  # cells of 4 x 4 pixels, the last one short
+    mask = np.zeros((side, side), bool)
+    mask[5, 6] = True  # off the cells' corners: a stride would drop it
+    mask[-1, -1] = True  # in the short last cell
+    ax = Axes()
+    maps._hatch(ax, p, mask)
+    inner = ax.grid[1:-1:2, 1:-1:2]  # one value per cell
+    assert inner.shape == (-(-side // 4),) * 2
+    assert inner[5 // 4, 6 // 4] == 1 and inner[-1, -1] == 1 and inner.sum() == 2
+    t = p.grid.transform  # the last cell ends at the mask's edge
+    assert ax.x[-1] == pytest.approx(t.c + t.a * p.step * side)

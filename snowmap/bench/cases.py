@@ -212,8 +212,9 @@ def kernel_throughput() -> Section:
                          "products that differ: " + ", ".join(mismatches) + "."),
         "",
         f"On one thread a map pixel (both scenarios) costs {seconds_1 * 1e9 / pixels:.1f} ns. "
-        "The kernel is vectorised: per row, a base pass (`nrmm_base`) and a pass per chain "
-        "scenario (`nrmm_with_chains`), each a branch-free loop that LLVM compiles to "
+        "The kernel is vectorised where the snow is in the fitted range: per row, a base "
+        "pass (`nrmm_base`) and a pass per chain scenario (`nrmm_with_chains`), each a "
+        "branch-free loop that LLVM compiles to "
         f"{VECTOR_WIDTH}-lane float64 vector code (two 256-bit registers on AVX2, one 512-bit "
         "register on AVX-512). The loops call no libm: exp, sin and cos "
         "come from `snowmap.physics.elementary` (within 1-2 ulp of glibc, tested), because the "
@@ -983,7 +984,7 @@ def uncertainty_runs(work: Path, side: int = UNCERTAINTY_SIDE, keep: bool = Fals
         "6 ns), its share of the sorting network of the percentiles (about 2 ns per chain "
         "scenario at N = 100) and the P(GO) counts (under 1 ns), measured apart. Every "
         "realisation moves the depth and density of every pixel, so the deep-snow physics "
-        "(the bounded sinkage's quadrature, the belly solver) reruns on the deep pixels each "
+        "(the bounded sinkage's table reads, the belly solver) reruns on the deep pixels each "
         f"time. The run's own CPU is {run_px_ns:.0f} ns per pixel (reading, slope, kernel, "
         "writing, COGs, figures), so the MC run costs about 1 + N x realisation / "
         f"{run_px_ns:.0f} ns deterministic runs: the goal (3x with N = {UNCERTAINTY_SAMPLES}) "

@@ -50,8 +50,10 @@ class ModelFamily(ABC):
     scenario_fields : {field: default}   the scenario fields it accepts, with their defaults;
         any other family field in a scenario is an error.
     title_words : str   what figure titles add after the model label ("NRMM snow").
-    map_kernel : numba dispatcher   the kernel whose cache entry tells whether a first map
-        of the family will compile (``snowmap run`` then says so); see :meth:`map_kernel_for`.
+    map_kernel : numba dispatcher or None   the kernel whose cache entry tells whether a
+        first map of the family will compile (``snowmap run`` then says so); a family whose
+        kernel depends on the scenario's settings leaves it None and overrides
+        :meth:`map_kernel_for`.
     """
 
     name: str

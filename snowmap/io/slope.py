@@ -77,7 +77,7 @@ def horn_slope_rad(z, i, j, dx_m, dy_m):
 
 
 # Rows on threads (run_rows), not prange: a parallel loop compiled the slope twice more on
-# a first map (0.8 -> 0.4 s CPU, measured).
+# a first map (0.8 -> 0.3 s CPU, measured).
 @njit(cache=True, nogil=True)
 def _slope_horn_kernel(z, dx_rows, dy_rows, out, first, step):
     """Rows ``first``, ``first + step``, ... of :func:`slope_horn`."""

@@ -65,8 +65,9 @@ STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blocky
 STAGING_RAW_MAX = 4 << 30
 STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
 # The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
-# tiles of TILE >> (k - 1) px, so that each 1024 px block (the default) writes whole tiles
-# of every level (no tile read back and merged).
+# tiles of TILE >> (k - 1) px (16 px at least), so that each 1024 px block (the default)
+# writes whole tiles of levels 1-6 (no tile read back and merged); deeper levels, on grids
+# over ~32k px, take partial tiles.
 LEVEL_OPTIONS = {"driver": "GTiff", "tiled": True, "interleave": "band", "bigtiff": "IF_SAFER"}
 STAGING_PREFIX = ".snowmap-staging-"
 SET_PREFIX = ".snowmap-set-"        # a verified set, committed once CURRENT points at it
@@ -420,7 +421,8 @@ class OutputSet:
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
-        pieces = self._overview_pieces(window, values, spec)
+        # Once a product's overviews come from its staged band, its windows need no halving.
+        pieces = self._overview_pieces(window, values, spec) if name in self._streamed else None
         with self._lock:
             try:
                 _step(f"write {name}")
@@ -501,7 +503,14 @@ class OutputSet:
                 for k in range(1, self._overviews + 1)]
 
     def _open_levels(self, dtype, bands) -> list:
-        """The overview files of the products of ``dtype``, written as their windows are."""
+        """The overview files of the products of ``dtype``, written as their windows are.
+
+        Their nodata is the products' when all of them share one, so that a tile no window
+        wrote reads back as nodata, not as 0 (the pixel counts of ``rasters_written``
+        catch a missing window too)."""
+        nodata = [s.nodata for s in self.specs.values() if s.dtype == dtype]
+        shared = all(math.isnan(v) for v in nodata) or len(set(nodata)) == 1
+        fill = {"nodata": nodata[0]} if nodata and shared else {}
         sizes, (width, height) = [], (self.grid.width, self.grid.height)
         for _ in range(self._overviews):
             width, height = -(-width // 2), -(-height // 2)
@@ -513,7 +522,7 @@ class OutputSet:
                 levels.append(rasterio.open(
                     path, "w", width=w, height=h, count=bands, dtype=dtype, crs=self.grid.crs,
                     transform=self.grid.transform @ Affine.scale(2 ** k), blockxsize=tile,
-                    blockysize=tile, **LEVEL_OPTIONS, **self._staging_options()))
+                    blockysize=tile, **fill, **LEVEL_OPTIONS, **self._staging_options()))
         except BaseException:
             for ds in levels:
                 with contextlib.suppress(*WRITE_ERRORS):

@@ -202,7 +202,7 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
               default_substrate, model, vehicle, floats_kept, flags_kept, sinkage):
     """:func:`~snowmap.physics.nrmm.model.nrmm_base` over a row, into the scratch arrays.
 
-    The deep-snow physics (the bounded sinkage's tables, the belly's regula falsi) would keep a
+    The deep-snow physics (the bounded sinkage's tables, the belly's root search) would keep a
     loop over the row from vectorising, and few pixels need it; so, in up to three passes:
     the fast pass, nrmm_base with ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the
     belly clear), vectorised, over the whole row; for the bounded updated model the pass
@@ -238,8 +238,9 @@ def _fast_pass_for(model, sinkage_code):
     with the model and the sinkage code as constants.
 
     With them fixed, LLVM drops the other model's code (the legacy model's pow and acos
-    calls would keep the updated model's loop from vectorising) and the belly's regula
-    falsi, and with SINKAGE_FITTED the table reads of the bounded sinkage.
+    calls would keep the updated model's loop from vectorising) and, once it has inlined
+    ``belly_equilibrium`` (which returns at its first step for these codes), the belly's
+    root search; with SINKAGE_FITTED also the table reads of the bounded sinkage.
     """
     @njit(cache=True, nogil=True, error_model='numpy')
     def fast_pass(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
@@ -321,7 +322,7 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
                 vehicle, floats_kept, flags_kept, sinkage):
     """Last: nrmm_base with the user's ``sinkage`` where the sinkage so far (the belly
     clear) exceeds the ground clearance, overwriting the kept fields (the pixel status
-    stays). Scalar: the belly's regula falsi has a loop with early exits.
+    stays). Scalar: the belly's root search has a loop with early exits.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
     z = floats_kept[_SINKAGE_ROW]

@@ -156,7 +156,7 @@ def normal_pair(pixel, stream):
     (R cos theta, R sin theta) on the two 32-bit halves of one hash, R = sqrt(-2 ln u)
     from the high half, theta from the low one (:func:`_unit_circle`). 32 bits bound the
     deviates to |z| < 6.7 (a tail of 2e-11), which no map of probabilities resolves; the
-    transform is exact to about 1e-8, which no input error resolves."""
+    transform is exact to about 1e-9, which no input error resolves."""
     h = _mix(pixel + np.uint64(stream))
     radius = math.sqrt(_minus_two_log(_uniform32(h >> np.uint64(32))))
     x, y = _unit_circle(h)

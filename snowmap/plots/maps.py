@@ -220,17 +220,20 @@ def wrapped_title(title: str, date: str | None, crs, width_in: float) -> str:
 
 def _hatch(ax, preview, mask) -> None:
     """Hatch the pixels of ``mask`` (a contour of the 0/1 array at 0.5 along the pixel
-    borders), every ``k``-th pixel standing for ``k`` x ``k`` where the mask is more than
-    :data:`HATCH_MAX_CELLS` a side."""
+    borders); where the mask is more than :data:`HATCH_MAX_CELLS` a side, in cells of
+    ``k`` x ``k`` pixels, hatched where any of their pixels is (none is left out)."""
     x0, x1, y0, y1 = preview.extent
+    height, width = mask.shape
     k = max(1, math.ceil(max(mask.shape) / HATCH_MAX_CELLS))
-    mask = mask[::k, ::k]
-    rows, cols = mask.shape
+    rows, cols = -(-height // k), -(-width // k)
+    cells = np.zeros((rows * k, cols * k), bool)
+    cells[:height, :width] = mask
+    mask = cells.reshape(rows, k, cols, k).any(axis=(1, 3))
     t = preview.grid.transform
-    # Pixel edges, padded by a pixel of False, so the contour follows the pixel borders.
-    step = preview.step * k
-    xs = np.linspace(t.c, t.c + t.a * cols * step, cols + 1)
-    ys = np.linspace(t.f, t.f + t.e * rows * step, rows + 1)
+    # Cell edges (the last cell ends at the map's edge), padded by a cell of False, so the
+    # contour follows the cell borders.
+    xs = t.c + t.a * preview.step * np.minimum(np.arange(cols + 1) * k, width)
+    ys = t.f + t.e * preview.step * np.minimum(np.arange(rows + 1) * k, height)
     grid = np.zeros((2 * rows + 2, 2 * cols + 2))
     grid[1:-1, 1:-1] = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
     gx = np.concatenate([[xs[0]], np.repeat(xs, 2)[1:-1], [xs[-1]]])

@@ -133,6 +133,8 @@ def move_costs(graph: MoveGraph, path: np.ndarray, elevation_m, dx_m, dy_m):
     m = graph.matrix
     _path_moves(np.ascontiguousarray(path, np.int64), w, dx, dy, z, has_z, m.indptr, m.indices,
                 m.data, lengths, hours)
+    if np.isnan(hours).any():  # the path comes from this graph's search: a bug, not input
+        raise RuntimeError("a move of the route is not in the move graph")
     return lengths, hours
 
 
@@ -142,7 +144,7 @@ def _path_moves(path, w, dx, dy, z, has_z, indptr, indices, data, lengths, hours
     for k in range(path.size - 1):
         a, b = path[k], path[k + 1]
         lengths[k] = move_length_m(a // w, a % w, b // w, b % w, dx, dy, z, has_z)[0]
-        hours[k] = math.nan
+        hours[k] = math.nan  # found below, or the caller raises
         for e in range(indptr[a], indptr[a + 1]):
             if indices[e] == b:
                 hours[k] = data[e]

@@ -491,21 +491,23 @@ def test_an_overview_is_the_mean_of_the_valid_pixels_of_each_cell(dtype, nodata)
             np.testing.assert_equal(got[i, j], np.asarray(want).astype(dtype))
 
 
-def test_overviews_from_the_windows_equal_those_from_the_staged_band(tmp_path):
+@pytest.mark.parametrize("shape", [(900, 1100), (903, 1101)])  # odd: a short last cell
+def test_overviews_from_the_windows_equal_those_from_the_staged_band(tmp_path, shape):
     # 512 px windows cover whole cells of the coarsest level (2 levels: 4 x 4 px): their
     # overviews are computed as they are written. 90 px windows cut cells: the band's
     # overviews come from the staged band at the end. Both are the same, bit for bit.
     rng = np.random.default_rng(3)
-    values = {"speed": rng.uniform(0, 40, (900, 1100)).astype(np.float32),
-              "sinkage": rng.uniform(0, 1, (900, 1100)).astype(np.float32),
-              "nogo": rng.integers(0, 2, (900, 1100)).astype(np.uint8),
-              "reason": rng.integers(0, 4, (900, 1100)).astype(np.uint8)}
-    values["speed"][rng.random((900, 1100)) < 0.2] = np.nan
-    values["sinkage"][rng.random((900, 1100)) < 0.2] = -9999.0
+    values = {"speed": rng.uniform(0, 40, shape).astype(np.float32),
+              "sinkage": rng.uniform(0, 1, shape).astype(np.float32),
+              "nogo": rng.integers(0, 2, shape).astype(np.uint8),
+              "reason": rng.integers(0, 4, shape).astype(np.uint8)}
+    values["speed"][rng.random(shape) < 0.2] = np.nan
+    values["sinkage"][rng.random(shape) < 0.2] = -9999.0
+    grid = Grid(GRID.crs, GRID.transform, shape[1], shape[0])
     levels = {}
     for block in (512, 90):
-        with OutputSet(tmp_path / str(block), GRID, SPECS, TAGS) as out:
-            for w in windows(GRID, block):
+        with OutputSet(tmp_path / str(block), grid, SPECS, TAGS) as out:
+            for w in windows(grid, block):
                 for name, band in values.items():
                     out.write(name, w, band[w.toslices()])
             streamed = {name: name in out._streamed for name in SPECS}

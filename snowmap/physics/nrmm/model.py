@@ -60,8 +60,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from numba import njit, types
-from numba.extending import overload
+from numba import njit
 
 from snowmap.codes import (
     KIND_WHEELED,
@@ -295,9 +294,9 @@ def gear_sinkage(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage)
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def _gear_sinkage_called(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage):
-    """:func:`gear_sinkage`, called rather than inlined: the belly solver evaluates it up
-    to five times, and five inlined copies of the deep-snow quadrature were most of the
-    map kernels' first compile (measured)."""
+    """:func:`gear_sinkage`, called rather than inlined: the belly solver evaluates it 4-8
+    times, and as many inlined copies of the deep-snow sinkage were most of the map
+    kernels' first compile (measured with the quadrature the tables replaced)."""
     return gear_sinkage(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage)
 
 
@@ -322,7 +321,9 @@ BELLY_TOLERANCE_M = 1e-7   # the gear's and the belly's sinkages agree to 0.1 mi
 
 
 # Not inlined by numba: inlined, it made the kernels' first compile 207 s instead of 89 s
-# (measured). The map kernels' fast passes do not call it (:func:`_gear_and_belly`).
+# (measured). In the map kernels' fast passes (sinkage code SINKAGE_FITTED or
+# SINKAGE_BOUNDED_CLEAR, a constant there) it returns at its first step, and LLVM drops the
+# rest.
 @njit(cache=True, nogil=True, error_model='numpy')
 def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
     """How the weight splits between running gear and belly, and where both come to rest.
@@ -406,35 +407,6 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
     return f, z, z_w, z_work, pressure, max(z - clearance, 0.0), f * full_pressure
 
 
-def _gear_and_belly(depth_m, density_kg_m3, model, vehicle, sinkage):
-    """:func:`belly_equilibrium` (in compiled code, see :func:`_gear_and_belly_typed`)."""
-    return belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage)
-
-
-@overload(_gear_and_belly, inline="always", jit_options={"error_model": "numpy"})
-def _gear_and_belly_typed(depth_m, density_kg_m3, model, vehicle, sinkage):
-    """:func:`belly_equilibrium` as numba compiles it: where ``sinkage`` is a compile-time
-    constant that takes the belly as clear (the map kernels' fast passes, with
-    ``codes.SINKAGE_FITTED`` or ``SINKAGE_BOUNDED_CLEAR``), its first step alone, which is
-    all it computes then.
-
-    So the fast passes do not compile the belly solver (five belly_equilibrium
-    specialisations were 75 % of the kernels' first compile, measured) and their loops
-    hold only the gear's sinkage, which LLVM vectorises.
-    """
-    if (isinstance(sinkage, types.IntegerLiteral)
-            and sinkage.literal_value in (SINKAGE_FITTED, SINKAGE_BOUNDED_CLEAR)):
-        def clear(depth_m, density_kg_m3, model, vehicle, sinkage):
-            z, z_w, z_work, pressure = gear_sinkage(depth_m, density_kg_m3, 1.0, model, vehicle,
-                                                    sinkage)
-            return 0.0, z, z_w, z_work, pressure, 0.0, 0.0
-        return clear
-
-    def solved(depth_m, density_kg_m3, model, vehicle, sinkage):
-        return belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage)
-    return solved
-
-
 # Inlined by numba into its callers: LLVM does not inline a function this large by itself,
 # and the call left it opaque to the kernel's loop (a map pixel ~18 % slower, measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
@@ -468,7 +440,7 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
     snow_free = depth_m == 0.0 and surface != SURFACE_ICE
     if surface == SURFACE_UNDISTURBED and not snow_free:
         (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
-         _) = _gear_and_belly(depth_m, density_kg_m3, model, vehicle, sinkage)
+         _) = belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage)
         if model == MODEL_UPDATED:
             strength = strength_updated(density_kg_m3)
             snow_mr = motion_resistance_updated(

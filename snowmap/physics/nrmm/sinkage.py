@@ -52,7 +52,8 @@ BULB_RATIO_NODES = 129
 BULB_DEPTH_NODES = 129
 _BULB_RATIO_STEP = _PRESSURE_RATIO_MAX / (1.0 + _PRESSURE_RATIO_MAX) / (BULB_RATIO_NODES - 1)
 _SIXTH = 1.0 / 6.0
-# Gauss-Legendre nodes per table interval in s when the table is built.
+# Gauss-Legendre nodes per table interval in s when the table is built: with 8 the
+# tabulated integrals agree with scipy.integrate.quad to 1e-6 or better (the test's bound).
 _BULB_BUILD_NODES = 8
 
 
@@ -89,6 +90,13 @@ def pressure_bulb_integrands(x, sigma):
         phi_z = (1 - e^(-x I)) / (1 - e^-x) and
         phi_W = [1 - (1 + x I) e^(-x I)] / [1 - (1 + x) e^-x]; at x = 0 their limits
         I and I^2.
+
+    Notes
+    -----
+    The integrals of :func:`compaction_layer_depths` (Eqs. 9-11 of [1] per layer under the
+    Boussinesq stress) after the substitution y = q (1 - s) / s, q = a sqrt(1 + 1.5 x),
+    which maps the column's depths to s in (0, 1) and keeps the integrand bounded: derived
+    here, no equation of [1] itself.
     """
     x = np.asarray(x, np.float64)
     sigma = np.asarray(sigma, np.float64)
@@ -624,9 +632,7 @@ def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_
         x = min(pressure_kpa / strength_kpa, _PRESSURE_RATIO_MAX)
     i, t = _cubic_node(x / (1.0 + x) * (1.0 / _BULB_RATIO_STEP), BULB_RATIO_NODES)
     w0, w1, w2, w3 = _cubic_weights(t)
-    # abs: 1 + 1.5 x >= 1, but LLVM cannot tell, and keeps a sqrt it cannot prove
-    # positive as a libm call (for errno), which would keep the map loop from vectorising.
-    q = footing_radius_m * math.sqrt(abs(1.0 + 1.5 * x))
+    q = footing_radius_m * math.sqrt(1.0 + 1.5 * x)
     top_z, top_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + FIT_DEPTH_M))
     bottom_z, bottom_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + depth_m))
     # The interpolation may round a hair past h.
