@@ -60,6 +60,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 from snowmap.codes import (
@@ -322,8 +323,7 @@ BELLY_TOLERANCE_M = 1e-7   # the gear's and the belly's sinkages agree to 0.1 mi
 
 # Not inlined by numba: inlined, it made the kernels' first compile 207 s instead of 89 s
 # (measured). In the map kernels' fast passes (sinkage code SINKAGE_FITTED or
-# SINKAGE_BOUNDED_CLEAR, a constant there) it returns at its first step, and LLVM drops the
-# rest.
+# SINKAGE_BOUNDED_CLEAR) it returns at its first step.
 @njit(cache=True, nogil=True, error_model='numpy')
 def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
     """How the weight splits between running gear and belly, and where both come to rest.
@@ -440,7 +440,9 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
     snow_free = depth_m == 0.0 and surface != SURFACE_ICE
     if surface == SURFACE_UNDISTURBED and not snow_free:
         (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
-         _) = belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage)
+         # np.int64: a map pass passes its sinkage code as a compile-time literal, and numba
+         # would compile the solver once per literal (5 s more of a first map, measured).
+         _) = belly_equilibrium(depth_m, density_kg_m3, model, vehicle, np.int64(sinkage))
         if model == MODEL_UPDATED:
             strength = strength_updated(density_kg_m3)
             snow_mr = motion_resistance_updated(

@@ -59,9 +59,7 @@ _SINKAGE_DEPTH, _SINKAGE_DENSITY, _SINKAGE_WIDTH, _SINKAGE_PRESSURE = 0, 1, 2, 3
 _MR_DEPTH, _MR_DENSITY, _MR_WIDTH, _MR_AXLES, _MR_CLEARANCE = 4, 5, 6, 7, 8
 
 
-# Inlined: numba reads each module-level index as a literal, so a called _flag was compiled
-# once per range, nine times (about 0.5 s of a map's first compile, measured).
-@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+@njit(cache=True, nogil=True, error_model='numpy')
 def _flag(value, index):
     if value < _LOW[index] or value > _HIGH[index]:
         return 1 << index
