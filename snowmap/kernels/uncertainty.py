@@ -117,7 +117,7 @@ def pixel_key(key, column):
 @njit(cache=True, nogil=True, inline='always')
 def _minus_two_log(u):
     """-2 ln(u) for a uniform deviate u of :func:`_uniform32`, to about 1e-9 relative:
-    elementary.log's reduction (u = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
+    the classic reduction (u = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
     s = (m - 1) / (m + 1), |s| <= 0.172) with the series to s^9 (remainder
     s^10 / 11 < 2e-9), which is all a deviate needs; u is a normal number below 1, so
     there are no special cases."""

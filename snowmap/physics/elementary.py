@@ -1,4 +1,4 @@
-"""exp, log, sin and cos that LLVM can vectorise: branch-free, call-free numba functions.
+"""exp, sin and cos that LLVM can vectorise: branch-free, call-free numba functions.
 
 The PyPI build of llvmlite has no vector maths library (no SVML, and LLVM's
 ``-vector-library`` option is ignored), so a loop that calls ``math.exp`` stays scalar and
@@ -10,17 +10,14 @@ Accuracy against glibc, checked in ``tests/physics/test_elementary.py``:
 
 * :func:`exp`: within 1 ulp for ln(DBL_MIN) <= x <= ln(DBL_MAX); 0 below (no subnormal
   results), inf above, NaN for NaN.
-* :func:`log`: within 2 ulp for 0 < x < inf (subnormals included); -inf at 0, NaN below
-  0 and for NaN, inf at inf. The Box-Muller normal deviates of the Monte Carlo kernel
-  (:mod:`snowmap.kernels.uncertainty`) take one per draw.
 * :func:`sin`, :func:`cos`: within 2 ulp for |x| <= pi/2 (slopes), within 2.3e-16
   absolute for |x| <= 8.2e5 rad (2^19 quarter turns), NaN beyond.
 
 Method: Cody-Waite range reduction (x = n ln 2 + r, x = n pi/2 + r, with ln 2 and pi/2 split
 so that n times the leading part is exact), then the Taylor series of the reduced argument
-to the degree where its remainder is below half an ulp. For log, x = 2^e m with
-m in [sqrt(1/2), sqrt(2)) read off the bits, and ln m = 2 atanh(s), s = (m - 1) / (m + 1),
-by its odd series.
+to the degree where its remainder is below half an ulp. The Monte Carlo kernel's
+logarithm (:mod:`snowmap.kernels.uncertainty`) reads its octave off the bits with
+:data:`SQRT_HALF_BITS`.
 """
 
 from __future__ import annotations
@@ -38,8 +35,6 @@ LN2_LO = -4.2009150726810846e-11  # ln 2 - LN2_HI
 EXP_MAX = 709.782712893384     # ln(DBL_MAX): above, exp overflows
 EXP_MIN = -708.3964185322641   # ln(DBL_MIN): below, exp would be subnormal
 
-DBL_MIN = 2.2250738585072014e-308
-TWO_54 = 18014398509481984.0   # 2^54: scales a subnormal to a normal number
 SQRT_HALF_BITS = 0x3FE6A09E667F3BCD  # the mantissa bits of sqrt(1/2) with exponent -1
 
 TWO_OVER_PI = 0.6366197723675814
@@ -182,47 +177,3 @@ def cos(x):
     return y if abs(x) <= TRIG_MAX else math.nan
 
 
-@njit(cache=True, nogil=True, inline='always')
-def _atanh_series(s):
-    # 2 atanh(s) to s^21 for |s| <= 0.1716 (m in [sqrt(1/2), sqrt(2))): the remainder
-    # 2 s^23 / 23 is below 2e-18 relative to 2 s.
-    s2 = s * s
-    p = 1.0 / 21.0
-    p = p * s2 + 1.0 / 19.0
-    p = p * s2 + 1.0 / 17.0
-    p = p * s2 + 1.0 / 15.0
-    p = p * s2 + 1.0 / 13.0
-    p = p * s2 + 1.0 / 11.0
-    p = p * s2 + 1.0 / 9.0
-    p = p * s2 + 1.0 / 7.0
-    p = p * s2 + 1.0 / 5.0
-    p = p * s2 + 1.0 / 3.0
-    return 2.0 * s + 2.0 * s * s2 * p
-
-
-@njit(cache=True, nogil=True, inline='always')
-def log(x):
-    """ln(x).
-
-    Parameters
-    ----------
-    x : float
-
-    Returns
-    -------
-    float
-        ln(x), within 2 ulp of glibc's for 0 < x < inf; -inf at 0, inf at inf, NaN for
-        x < 0 and NaN.
-    """
-    subnormal = x < DBL_MIN
-    scaled = x * TWO_54 if subnormal else x
-    bits = _bits(scaled)
-    # Octaves of x above sqrt(1/2): m = x / 2^e lands in [sqrt(1/2), sqrt(2)).
-    e = (bits - SQRT_HALF_BITS) >> 52
-    m = _from_bits(bits - (e << 52))
-    n = float(e - 54 if subnormal else e)
-    s = (m - 1.0) / (m + 1.0)
-    y = n * LN2_HI + (_atanh_series(s) + n * LN2_LO)
-    y = -math.inf if x == 0.0 else y
-    y = math.inf if x == math.inf else y
-    return math.nan if not x >= 0.0 else y

@@ -1,4 +1,4 @@
-"""The vectorisable exp, log, sin and cos against glibc's (numba's ``math`` functions), across
+"""The vectorisable exp, sin and cos against glibc's (numba's ``math`` functions), across
 their domains."""
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ def _over(f):
 
 
 _exp, _sin, _cos = _over(elementary.exp), _over(elementary.sin), _over(elementary.cos)
-_log, _glibc_log = _over(elementary.log), _over(math.log)
 # glibc's, which the kernels called before (NumPy's own SIMD exp differs from it by 1 ulp
 # in a few % of arguments on AVX-512 machines).
 _glibc_exp, _glibc_sin, _glibc_cos = _over(math.exp), _over(math.sin), _over(math.cos)
@@ -69,19 +68,3 @@ def test_sin_and_cos_beyond_their_range_are_nan(mine):
     assert np.isnan(mine(xs)).all()
 
 
-def test_log_is_within_two_ulp_of_glibc():
-    xs = np.concatenate([np.exp(RNG.uniform(-744.0, 709.7, 300_000)),  # subnormals too
-                         RNG.uniform(0.0, 1.0, 300_000),  # the Box-Muller uniforms
-                         1.0 + RNG.standard_normal(10_000) * 1e-9,
-                         [5e-324, 2.2250738585072014e-308, 0.5, 1.0, 2.0, math.sqrt(2.0),
-                          np.finfo(float).max]])
-    want = _glibc_log(xs)
-    got = _log(xs)
-    assert got[want == 0.0].tolist() == [0.0]
-    assert _ulps(got[want != 0.0], want[want != 0.0]).max() <= 2.0
-
-
-def test_log_at_the_ends_of_its_range():
-    got = _log(np.array([0.0, -0.0, math.inf, -1.0, -math.inf, math.nan]))
-    assert got[:3].tolist() == [-math.inf, -math.inf, math.inf]
-    assert np.isnan(got[3:]).all()
