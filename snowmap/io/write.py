@@ -511,10 +511,7 @@ class OutputSet:
         nodata = [s.nodata for s in self.specs.values() if s.dtype == dtype]
         shared = all(math.isnan(v) for v in nodata) or len(set(nodata)) == 1
         fill = {"nodata": nodata[0]} if nodata and shared else {}
-        sizes, (width, height) = [], (self.grid.width, self.grid.height)
-        for _ in range(self._overviews):
-            width, height = -(-width // 2), -(-height // 2)
-            sizes.append((width, height))
+        sizes = _level_sizes(self.grid.width, self.grid.height, self._overviews)
         levels = []
         try:
             for k, (path, (w, h)) in enumerate(zip(self._level_paths(dtype), sizes), 1):
@@ -983,6 +980,16 @@ def _overview_count(width: int, height: int) -> int:
     return count
 
 
+def _level_sizes(width: int, height: int, count: int) -> list[tuple[int, int]]:
+    """(width, height) of each of ``count`` overview levels, each side halved rounding up
+    (as :func:`_halve` halves a band)."""
+    sizes = []
+    for _ in range(count):
+        width, height = -(-width // 2), -(-height // 2)
+        sizes.append((width, height))
+    return sizes
+
+
 def _halve(values: np.ndarray, spec: ProductSpec) -> np.ndarray:
     """The next overview of ``values`` (each side halved, rounding up): categorical and
     bitmask bands take the top-left pixel of each 2 x 2 (a code that exists, as GDAL's
@@ -1045,11 +1052,7 @@ def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
     paths = [staged.with_name(f"{staged.stem}.ovr{k}.tif") for k in range(1, count + 1)]
     strip = max(TILE, 2 ** count)  # rows per strip: every level's strip starts on a row
     with rasterio.open(staged) as src:
-        width, height = src.width, src.height
-        sizes = []
-        for _ in range(count):
-            width, height = -(-width // 2), -(-height // 2)
-            sizes.append((width, height))
+        sizes = _level_sizes(src.width, src.height, count)
         outs = [rasterio.open(path, "w", width=w, height=h, count=1, dtype=spec.dtype,
                               crs=src.crs, transform=src.transform @ Affine.scale(2 ** level),
                               **LEVEL_OPTIONS)
