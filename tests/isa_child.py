@@ -27,7 +27,7 @@ from snowmap.codes import (
     SURFACE_UNDISTURBED,
 )
 from snowmap.kernels import nrmm as kernels
-from snowmap.physics.nrmm.model import nrmm_point
+from snowmap.physics.nrmm.model import belly_table, nrmm_point
 from snowmap.vehicles import load_vehicle
 
 # Not the deep-snow pass _bounded_pass, which runs scalar (see tests/test_kernels.py).
@@ -67,7 +67,7 @@ def mismatches(vehicle) -> list[str]:
             sub = SUBSTRATE_SOIL if substrate[i, j] < 0 else int(substrate[i, j])
             for chains, out in zip((0, 1), blocks):
                 r = nrmm_point(d, density[i, j], slope[i, j], surf, sub, chains, model, vehicle,
-                               sinkage)
+                               sinkage, belly_table(vehicle, model, sinkage))
                 want = (np.float32(r.speed_kmh), np.float32(r.sinkage_m),
                         np.float32(r.total_resistance_n), np.float32(r.drawbar_coefficient),
                         np.float32(r.belly_drag_n), r.reason)
@@ -87,7 +87,7 @@ def main(register: str, run: bool) -> int:
         depth, density, slope, surface, substrate = block()
         kernels.compile_vectorised(kernels.map_kernel(MODEL_UPDATED, SINKAGE_BOUNDED), (
             depth, density, slope, surface, substrate, SURFACE_UNDISTURBED, SUBSTRATE_SOIL,
-            np.zeros(2, np.int64), vehicle,
+            np.zeros(2, np.int64), vehicle, belly_table(vehicle, MODEL_UPDATED, SINKAGE_BOUNDED),
             np.empty((2, len(kernels.FLOAT_PRODUCTS)) + depth.shape, np.float32),
             np.empty((2, len(kernels.CODE_PRODUCTS)) + depth.shape, np.uint8), 0, 1))
         found = []

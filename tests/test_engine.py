@@ -22,12 +22,19 @@ from engine_scene import (
 )
 
 from snowmap import __version__
-from snowmap.codes import MODEL_UPDATED, REASON_INVALID, REASON_NODATA, SUBSTRATE_SOIL, SURFACE_UNDISTURBED
+from snowmap.codes import (
+    MODEL_UPDATED,
+    REASON_INVALID,
+    REASON_NODATA,
+    SINKAGE_BOUNDED,
+    SUBSTRATE_SOIL,
+    SURFACE_UNDISTURBED,
+)
 from snowmap.engine.run import run_scenario
 from snowmap.errors import UserError
 from snowmap.io.read import SceneReader
 from snowmap.io.slope import pixel_size_m
-from snowmap.physics.nrmm.model import nrmm_point
+from snowmap.physics.nrmm.model import belly_table, nrmm_point
 from snowmap.physics.nrmm.validity import NAMES
 from snowmap.products import SPEED_BIN_KMH
 from snowmap.scenario import load_scenario
@@ -84,7 +91,7 @@ def test_pixels_equal_the_point_model_exactly(run, scen):
         i, j = rng.integers(1, speed.shape[0]), rng.integers(0, speed.shape[1])
         r = nrmm_point(full["depth_m"][i, j], full["density_kg_m3"][i, j], full["slope_rad"][i, j],
                        SURFACE_UNDISTURBED, SUBSTRATE_SOIL, int(scen == "chains"), MODEL_UPDATED,
-                       vehicle)
+                       vehicle, SINKAGE_BOUNDED, belly_table(vehicle, MODEL_UPDATED, SINKAGE_BOUNDED))
         # The same float64 result, stored as float32: equal to the last bit.
         assert speed[i, j] == np.float32(r.speed_kmh)
         assert sinkage[i, j] == np.float32(r.sinkage_m)

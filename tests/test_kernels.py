@@ -28,7 +28,7 @@ from snowmap.codes import (
 )
 from snowmap.kernels import nrmm as kernels
 from snowmap.kernels.nrmm import run_nrmm_block
-from snowmap.physics.nrmm.model import NrmmBase, inputs_valid, nrmm_point
+from snowmap.physics.nrmm.model import NrmmBase, belly_table, inputs_valid, nrmm_point, unread_belly_table
 from snowmap.physics.vectorise import compile_vectorised
 from snowmap.vehicles import load_vehicle
 
@@ -61,7 +61,8 @@ def test_kernel_bounds_and_codes(depth, density, slope, vehicle, chains, model):
             assert 0.0 <= out["sinkage"][i, j] <= np.float32(d)
             assert math.isfinite(out["resistance"][i, j]) and math.isfinite(out["drawbar"][i, j])
             assert out["valid_range"][i, j] in (0, 1)
-            r = nrmm_point(d, rho, s, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, chains, model, vehicle)
+            r = nrmm_point(d, rho, s, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, chains, model, vehicle,
+                           SINKAGE_BOUNDED, belly_table(vehicle, model, SINKAGE_BOUNDED))
             assert out["speed"][i, j] == np.float32(r.speed_kmh)
 
 
@@ -117,7 +118,7 @@ def test_every_product_of_every_class_equals_the_point_model(depth, density, slo
         sub = default_substrate if substrate[i, j] < 0 else int(substrate[i, j])
         for chains, out in zip((0, 1), blocks):
             r = nrmm_point(d, density[i, j], slope[i, j], surf, sub, chains, model, vehicle,
-                           sinkage)
+                           sinkage, belly_table(vehicle, model, sinkage))
             got = [out[p][i, j] for p in products]
             want = [np.float32(r.speed_kmh), np.float32(r.sinkage_m),
                     np.float32(r.total_resistance_n), np.float32(r.drawbar_coefficient),
@@ -169,7 +170,8 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
             np.zeros((len(kernels.KEPT_FLAG_FIELDS) + 2, n), np.uint16))
     if name != "_scenario_pass":
         args = (np.ones(n), np.full(n, 200.0), np.zeros(n), np.full(n, -1, CODES),
-                np.full(n, -1, CODES), SURFACE_UNDISTURBED, SUBSTRATE_SOIL, vehicle) + kept
+                np.full(n, -1, CODES), SURFACE_UNDISTURBED, SUBSTRATE_SOIL, vehicle,
+                unread_belly_table(MODEL_UPDATED, SINKAGE_BOUNDED)) + kept
     else:
         args = (1, vehicle) + kept + (
             np.zeros((1, len(kernels.FLOAT_PRODUCTS), 1, n), np.float32),

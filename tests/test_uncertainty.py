@@ -12,7 +12,15 @@ import rasterio
 from engine_scene import make_scene, scenario_toml
 from scipy.stats import norm
 
-from snowmap.codes import MODEL_UPDATED, NOGO_GO, NOGO_NODATA, REASON_GO, SUBSTRATE_SOIL, SURFACE_UNDISTURBED
+from snowmap.codes import (
+    MODEL_UPDATED,
+    NOGO_GO,
+    NOGO_NODATA,
+    REASON_GO,
+    SINKAGE_BOUNDED,
+    SUBSTRATE_SOIL,
+    SURFACE_UNDISTURBED,
+)
 from snowmap.engine import dask as dask_engine
 from snowmap.engine.job import Job
 from snowmap.engine.run import run_scenario
@@ -30,6 +38,7 @@ from snowmap.kernels.uncertainty import (
     row_key,
 )
 from snowmap.physics.nrmm import nrmm_point
+from snowmap.physics.nrmm.model import belly_table
 from snowmap.scenario import ScenarioError, Uncertainty, load_scenario, scenario_from_table
 
 ZERO = dict(depth_sd_m=0.0, depth_rel_sd=0.0, density_sd_kg_m3=0.0, slope_sd_deg=0.0,
@@ -75,7 +84,7 @@ def test_zero_spread_gives_the_deterministic_map():
 
 def _go(depth, density, vehicle):
     r = nrmm_point(depth, density, 0.0, SURFACE_UNDISTURBED, SUBSTRATE_SOIL, 0, MODEL_UPDATED,
-                   vehicle)
+                   vehicle, SINKAGE_BOUNDED, belly_table(vehicle, MODEL_UPDATED, SINKAGE_BOUNDED))
     return r.reason == REASON_GO
 
 

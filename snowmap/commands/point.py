@@ -18,6 +18,7 @@ from snowmap.families import load_model
 from snowmap.families.rover import DEFAULT_SNOW as ROVER_SNOW_DEFAULT
 from snowmap.families.rover import rover_table
 from snowmap.physics.nrmm import contact_length, nrmm_point
+from snowmap.physics.nrmm.model import belly_table
 from snowmap.physics.nrmm.sinkage import ICE_DENSITY_KG_M3
 from snowmap.physics.nrmm.validity import RANGES, out_of_range_names
 from snowmap.physics.wheel.rover import OUT_NAMES, required_pull, rover_point_on, rover_point_table
@@ -106,9 +107,11 @@ def point_report(args, vehicle) -> dict:
     """Run the NRMM model of ``vehicle`` for the parsed arguments; every input and result."""
     _check_inputs(args.depth, args.density, args.slope)
     params = vehicle.params
+    model, sinkage = MODELS[args.model], SINKAGES[args.sinkage]
+    # The belly table a map of this vehicle reads: the same numbers as its pixel, to the bit.
     result = nrmm_point(args.depth, args.density, math.radians(args.slope),
                         SURFACES[args.surface], SUBSTRATES[args.substrate], int(args.chains),
-                        MODELS[args.model], params, SINKAGES[args.sinkage])
+                        model, params, sinkage, belly_table(params, model, sinkage))
     fields = result._asdict()
     return {
         "vehicle": vehicle.name,

@@ -39,7 +39,7 @@ from snowmap.codes import (
     SURFACE_UNDISTURBED,
 )
 from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
-from snowmap.physics.nrmm.model import NrmmBase, nrmm_base, nrmm_with_chains
+from snowmap.physics.nrmm.model import NrmmBase, belly_table, nrmm_base, nrmm_with_chains, unread_belly_table
 from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 
@@ -94,10 +94,17 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
         Filled in place with :data:`CODE_PRODUCTS`: nogo, reason, valid_range.
     sinkage : int
         ``codes.SINKAGE_*``, the deep-snow sinkage of the updated model.
+
+    The belly's share of the weight comes from the vehicle's
+    :func:`~snowmap.physics.nrmm.model.belly_table`, built once per process, as for
+    ``snowmap point``; a block whose snow is nowhere deeper than the ground clearance (the
+    gear cannot reach it) reads none and builds none.
     """
     kernel = map_kernel(model, sinkage)
+    table = (belly_table(vehicle, model, sinkage)
+             if np.any(depth_m > vehicle.ground_clearance_m) else unread_belly_table(model, sinkage))
     args = (depth_m, density_kg_m3, slope_rad, surface, substrate, np.int64(default_surface),
-            np.int64(default_substrate), chains, vehicle, floats, codes)
+            np.int64(default_substrate), chains, vehicle, table, floats, codes)
     compile_vectorised(kernel, args + (0, 1))
     run_rows(kernel, depth_m.shape[0], *args)
 
@@ -125,7 +132,7 @@ def _kernel_for(model, sinkage):
     # model, and the passes' are numpy's.
     @njit(cache=True, nogil=True, error_model='numpy')
     def kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-               default_substrate, chains, vehicle, floats, codes, first, step):
+               default_substrate, chains, vehicle, table, floats, codes, first, step):
         """Rows ``first``, ``first + step``, ... of :func:`nrmm_kernel`."""
         ny, nx = depth_m.shape
         absent = np.full(nx, -1, np.int8)  # the row of an absent class raster
@@ -134,7 +141,7 @@ def _kernel_for(model, sinkage):
                       surface[i] if surface.size else absent,
                       substrate[i] if substrate.size else absent,
                       default_surface, default_substrate, chains, model, vehicle, floats,
-                      codes, i, sinkage)
+                      codes, i, sinkage, table)
     return kernel
 
 
@@ -152,7 +159,7 @@ _SURFACE_ROW = _STATUS_ROW + 1
 # (two levels fewer: the map kernel's first compile 21 -> 18 s CPU, measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-              default_substrate, chains, model, vehicle, floats, codes, i, sinkage):
+              default_substrate, chains, model, vehicle, floats, codes, i, sinkage, table):
     """Row ``i`` of :func:`nrmm_kernel`: the base passes, then a pass per chain scenario.
 
     Each pass but the deep-snow one is a loop of branch-free arithmetic over the row, which
@@ -164,7 +171,7 @@ def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     floats_kept = np.empty((len(KEPT_FLOAT_FIELDS), nx))
     flags_kept = np.empty((len(KEPT_FLAG_FIELDS) + 2, nx), np.uint16)
     _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-              default_substrate, model, vehicle, floats_kept, flags_kept, sinkage)
+              default_substrate, model, vehicle, floats_kept, flags_kept, sinkage, table)
     for k in range(chains.size):
         _scenario_pass(chains[k], vehicle, floats_kept, flags_kept, floats, codes, k, i)
         _belly_drag_pass(floats_kept, flags_kept, floats[k, _BELLY_DRAG, i])
@@ -199,7 +206,7 @@ def _base_fields(floats_kept, flags_kept):
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-              default_substrate, model, vehicle, floats_kept, flags_kept, sinkage):
+              default_substrate, model, vehicle, floats_kept, flags_kept, sinkage, table):
     """:func:`~snowmap.physics.nrmm.model.nrmm_base` over a row, into the scratch arrays.
 
     The deep-snow physics (the bounded sinkage's tables, the belly's root search) would keep a
@@ -217,17 +224,19 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
     elif model == MODEL_UPDATED:
         _fast_pass_updated(depth_m, density_kg_m3, slope_rad, surface, substrate,
-                           default_surface, default_substrate, vehicle, floats_kept, flags_kept)
+                           default_surface, default_substrate, vehicle, table, floats_kept,
+                           flags_kept)
         if sinkage == SINKAGE_BOUNDED:
             _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            vehicle, floats_kept, flags_kept)
+                            vehicle, table, floats_kept, flags_kept)
         _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                          model, vehicle, floats_kept, flags_kept, sinkage)
+                          model, vehicle, floats_kept, flags_kept, sinkage, table)
     elif model == MODEL_LEGACY:
         _fast_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
-                          default_surface, default_substrate, vehicle, floats_kept, flags_kept)
+                          default_surface, default_substrate, vehicle, table, floats_kept,
+                          flags_kept)
         _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                          model, vehicle, floats_kept, flags_kept, sinkage)
+                          model, vehicle, floats_kept, flags_kept, sinkage, table)
     else:
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
 
@@ -244,16 +253,18 @@ def _fast_pass_for(model, sinkage_code):
     """
     @njit(cache=True, nogil=True, error_model='numpy')
     def fast_pass(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
-                  default_substrate, vehicle, floats_kept, flags_kept):
+                  default_substrate, vehicle, table, floats_kept, flags_kept):
         (sinkage, max_sinkage, snow_mr, grade, rolling, normal, peak, high_slip, belly_load,
          belly_drag, penetration, on_ice, out_of_range, status,
          surf) = _base_fields(floats_kept, flags_kept)
         for j in range(depth_m.size):
             d, rho, s = depth_m[j], density_kg_m3[j], slope_rad[j]
             surf[j] = default_surface if surface[j] < 0 else surface[j]
+            # The belly table is not read with these codes; passed, so that the solver's
+            # function compiles once for every pass (a second typing of it cost ~4 s).
             b = nrmm_base(d, rho, s, surf[j],
                           default_substrate if substrate[j] < 0 else substrate[j], model,
-                          vehicle, sinkage_code)
+                          vehicle, sinkage_code, table)
             # A nodata pixel is computed too (to an invalid result) and marked: a loop
             # with no way out of it vectorises.
             status[j] = (_PIXEL_NODATA if is_nodata(d, rho, s)
@@ -281,7 +292,7 @@ _bounded_pass = _fast_pass_for(MODEL_UPDATED, SINKAGE_BOUNDED_CLEAR)
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
-                    floats_kept, flags_kept):
+                    table, floats_kept, flags_kept):
     """After the fast pass, bounded updated model: nrmm_base with SINKAGE_BOUNDED_CLEAR over
     the undisturbed snow deeper than the fitted 64 cm, overwriting its kept fields.
 
@@ -308,7 +319,8 @@ def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substr
     floats_deep = np.empty((len(KEPT_FLOAT_FIELDS), m))
     flags_deep = np.empty((len(KEPT_FLAG_FIELDS) + 2, m), np.uint16)
     _bounded_pass(d, rho, s, np.full(m, SURFACE_UNDISTURBED, np.int8), sub,
-                  SURFACE_UNDISTURBED, default_substrate, vehicle, floats_deep, flags_deep)
+                  SURFACE_UNDISTURBED, default_substrate, vehicle, table, floats_deep,
+                  flags_deep)
     for k in range(m):
         j = index[k]
         for f in range(len(KEPT_FLOAT_FIELDS)):
@@ -319,10 +331,11 @@ def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substr
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                vehicle, floats_kept, flags_kept, sinkage):
-    """Last: nrmm_base with the user's ``sinkage`` where the sinkage so far (the belly
-    clear) exceeds the ground clearance, overwriting the kept fields (the pixel status
-    stays). Scalar: the belly's root search has a loop with early exits.
+                vehicle, floats_kept, flags_kept, sinkage, table):
+    """Last: nrmm_base with the user's ``sinkage`` and the vehicle's belly ``table`` where
+    the sinkage so far (the belly clear) exceeds the ground clearance, overwriting the kept
+    fields (the pixel status stays). Scalar: the belly's root search, where the table is not
+    read, has a loop with early exits.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
     z = floats_kept[_SINKAGE_ROW]
@@ -333,7 +346,7 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
             continue
         b = nrmm_base(depth_m[j], density_kg_m3[j], slope_rad[j], surf[j],
                       default_substrate if substrate[j] < 0 else substrate[j], model, vehicle,
-                      sinkage)
+                      sinkage, table)
         # In the order of KEPT_FLOAT_FIELDS and KEPT_FLAG_FIELDS.
         for f, value in enumerate((b.sinkage_m, b.max_sinkage_m, b.snow_resistance_n,
                                    b.slope_resistance_n, b.rolling_resistance_n,
@@ -356,9 +369,9 @@ def _belly_pass_for(model):
     resistance, a legacy map no updated one; about 1 s CPU, measured)."""
     @njit(cache=True, nogil=True, error_model='numpy')
     def belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
-                   floats_kept, flags_kept, sinkage):
+                   floats_kept, flags_kept, sinkage, table):
         _belly_pass_inlined(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            model, vehicle, floats_kept, flags_kept, sinkage)
+                            model, vehicle, floats_kept, flags_kept, sinkage, table)
     return belly_pass
 
 
@@ -367,33 +380,33 @@ _belly_pass_legacy = _belly_pass_for(MODEL_LEGACY)
 
 
 def _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                      vehicle, floats_kept, flags_kept, sinkage):
+                      vehicle, floats_kept, flags_kept, sinkage, table):
     """:func:`_belly_pass`; in compiled code :func:`_belly_pass_updated` or
     :func:`_belly_pass_legacy` where ``model`` is a constant (a map kernel of
     :func:`map_kernel`), the one pass for both models where it is not (the Monte Carlo
     kernel), which compiles once instead of twice."""
     _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                vehicle, floats_kept, flags_kept, sinkage)
+                vehicle, floats_kept, flags_kept, sinkage, table)
 
 
 @overload(_model_belly_pass, prefer_literal=True, inline='always',
           jit_options={"error_model": "numpy"})
 def _model_belly_pass_typed(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            model, vehicle, floats_kept, flags_kept, sinkage):
+                            model, vehicle, floats_kept, flags_kept, sinkage, table):
     if isinstance(model, types.IntegerLiteral) and model.literal_value in (MODEL_UPDATED,
                                                                            MODEL_LEGACY):
         one = _belly_pass_updated if model.literal_value == MODEL_UPDATED else _belly_pass_legacy
 
         def of_the_model(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                         model, vehicle, floats_kept, flags_kept, sinkage):
+                         model, vehicle, floats_kept, flags_kept, sinkage, table):
             one(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
-                floats_kept, flags_kept, sinkage)
+                floats_kept, flags_kept, sinkage, table)
         return of_the_model
 
     def of_either(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                  vehicle, floats_kept, flags_kept, sinkage):
+                  vehicle, floats_kept, flags_kept, sinkage, table):
         _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                    vehicle, floats_kept, flags_kept, sinkage)
+                    vehicle, floats_kept, flags_kept, sinkage, table)
     return of_either
 
 

@@ -53,6 +53,7 @@ from snowmap.codes import NOGO_NODATA, REASON_GO, SINKAGE_BOUNDED
 from snowmap.errors import UserError
 from snowmap.kernels.nrmm import KEPT_FLAG_FIELDS, KEPT_FLOAT_FIELDS, _base_fields, _base_row, kept_with_chains
 from snowmap.physics.elementary import SQRT_HALF_BITS, _bits, _from_bits, exp
+from snowmap.physics.nrmm.model import belly_table as nrmm_belly_table
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
@@ -237,12 +238,14 @@ def uncertainty_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, ma
     confidence : uint8 array (scenario, row, column)   ``CONFIDENCE_*``; filled.
     p_turn : float32 array (row, column)   filled when ``turn``.
     nogo_counts : int32 array (scenario, N, row)   NOGO pixels per realisation and row.
-    sinkage : int   ``codes.SINKAGE_*``, as for the deterministic kernel.
+    sinkage : int   ``codes.SINKAGE_*``, as for the deterministic kernel (whose belly
+        table, :func:`~snowmap.physics.nrmm.model.belly_table`, each realisation reads).
     """
+    belly_table = nrmm_belly_table(vehicle, model, sinkage)
     args = (depth_m, density_kg_m3, slope_rad, surface, substrate, mapped, default_surface,
             default_substrate, chains, model, vehicle, row0, col0, seed, cell_px, depth_sd_m,
             depth_rel_sd, density_sd, slope_sd_rad, resistance, traction, network, turn, p_go,
-            percentiles, confidence, p_turn, nogo_counts, sinkage)
+            percentiles, confidence, p_turn, nogo_counts, sinkage, belly_table)
     compile_vectorised(_uncertainty_kernel, args)
     _uncertainty_kernel(*args)
 
@@ -252,17 +255,20 @@ def _uncertainty_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, m
                         default_surface, default_substrate, chains, model, vehicle, row0, col0,
                         seed, cell_px, depth_sd_m, depth_rel_sd, density_sd, slope_sd_rad, resistance,
                         traction, network, turn, p_go, percentiles, confidence, p_turn,
-                        nogo_counts, sinkage):
+                        nogo_counts, sinkage, belly_table):
     ny, nx = depth_m.shape
     absent = np.full(nx, -1, np.int8)
     for i in prange(ny):
-        _uncertainty_row(depth_m[i], density_kg_m3[i], slope_rad[i],
-                         surface[i] if surface.size else absent,
-                         substrate[i] if substrate.size else absent, mapped[i],
+        # Not in the call: a call of over 30 arguments with a condition in it is bytecode
+        # numba does not read.
+        surface_row = surface[i] if surface.size else absent
+        substrate_row = substrate[i] if substrate.size else absent
+        _uncertainty_row(depth_m[i], density_kg_m3[i], slope_rad[i], surface_row, substrate_row,
+                         mapped[i],
                          default_surface, default_substrate, chains, model, vehicle, row0 + i,
                          col0, seed, cell_px, depth_sd_m, depth_rel_sd, density_sd, slope_sd_rad,
                          resistance, traction, network, turn, p_go, percentiles, confidence,
-                         p_turn, nogo_counts, i, sinkage)
+                         p_turn, nogo_counts, i, sinkage, belly_table)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -270,7 +276,7 @@ def _uncertainty_row(depth_m, density_kg_m3, slope_rad, surface, substrate, mapp
                      default_surface, default_substrate, chains, model, vehicle, row, col0,
                      seed, cell_px, depth_sd_m, depth_rel_sd, density_sd, slope_sd_rad, resistance,
                      traction, network, turn, p_go, percentiles, confidence, p_turn,
-                     nogo_counts, i, sinkage):
+                     nogo_counts, i, sinkage, belly_table):
     """Row ``i`` (grid row ``row``) of the kernel: every realisation, then the statistics."""
     nx = depth_m.size
     samples = resistance.size
@@ -291,7 +297,7 @@ def _uncertainty_row(depth_m, density_kg_m3, slope_rad, surface, substrate, mapp
         _perturb(depth_m, density_kg_m3, slope_rad, mapped, z, depth_sd_m, depth_rel_sd,
                  density_sd, slope_sd_rad, d, rho, s)
         _base_row(d, rho, s, surface, substrate, default_surface, default_substrate, model,
-                  vehicle, floats_kept, flags_kept, sinkage)
+                  vehicle, floats_kept, flags_kept, sinkage, belly_table)
         _scale(floats_kept, resistance[r], traction[r])
         for k in range(n_scen):
             _mc_scenario_pass(chains[k], vehicle, floats_kept, flags_kept, speeds[k, r], go[k])

@@ -57,9 +57,11 @@ Decisions made here:
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -74,17 +76,28 @@ from snowmap.codes import (
     SINKAGE_BOUNDED,
     SINKAGE_BOUNDED_CLEAR,
     SINKAGE_FITTED,
+    SINKAGE_UNBOUNDED,
     SUBSTRATE_ROAD,
     SUBSTRATE_SOIL,
     SURFACE_ICE,
     SURFACE_UNDISTURBED,
 )
+from snowmap.physics.interpolation import cubic_weights
 from snowmap.physics.nrmm.belly import (
     belly_friction_drag,
     belly_front_compaction_drag,
     belly_ploughing_drag,
     belly_sinkage,
 )
+from snowmap.physics.nrmm.belly_table import (
+    DENSITY_NODES,
+    DEPTH_NODES,
+    BellyTable,
+    node_density,
+    node_depth,
+    tabulated_belly_fraction,
+)
+from snowmap.physics.nrmm.belly_table import TOLERANCE as BELLY_TABLE_TOLERANCE
 from snowmap.physics.nrmm.resistance import (
     CHAIN_RESISTANCE_COEFFICIENT,
     coefficient_resistance,
@@ -98,7 +111,13 @@ from snowmap.physics.nrmm.resistance import (
     normal_load,
     rolling_resistance_coefficient,
 )
-from snowmap.physics.nrmm.sinkage import footing_radius, sinkage_legacy, sinkage_updated_deep, strength_updated
+from snowmap.physics.nrmm.sinkage import (
+    FIT_DEPTH_M,
+    footing_radius,
+    sinkage_legacy,
+    sinkage_updated_deep,
+    strength_updated,
+)
 from snowmap.physics.nrmm.speed import speed_power_limited
 from snowmap.physics.nrmm.traction import bare_ground_traction, chain_factors, high_slip_ratio, peak_traction
 from snowmap.physics.nrmm.validity import out_of_range_mask
@@ -207,7 +226,7 @@ class NrmmBase(NamedTuple):
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, model, vehicle,
-               sinkage=SINKAGE_BOUNDED):
+               sinkage=SINKAGE_BOUNDED, belly_table=None):
     """NRMM snow mobility of one vehicle at one point.
 
     Parameters
@@ -234,6 +253,11 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
         ``codes.SINKAGE_UNBOUNDED`` (Eqs. 9-11 over the whole column); updated model only.
         The map kernels' internal ``SINKAGE_FITTED`` and ``SINKAGE_BOUNDED_CLEAR`` take the
         belly as clear (see ``snowmap.codes``).
+    belly_table : BellyTable, optional
+        The vehicle's :func:`belly_table` for ``model`` and ``sinkage``, as the map kernels
+        and ``snowmap point`` pass it: the belly's share of the weight is read off it where
+        it is readable (within 1e-5 of the root search, :mod:`.belly_table`). Without it
+        the share is solved at every point (the validation does).
 
     Returns
     -------
@@ -250,7 +274,7 @@ def nrmm_point(depth_m, density_kg_m3, slope_rad, surface, substrate, chains, mo
     scenarios evaluates the base once per pixel and finishes it once per scenario.
     """
     base = nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle,
-                     sinkage)
+                     sinkage, belly_table)
     return nrmm_with_chains(base, surface, chains, vehicle)
 
 
@@ -319,19 +343,24 @@ def _belly_sinkage_called(depth_m, density_kg_m3, pressure_kpa, belly_width_m,
 
 BELLY_ITERATIONS = 60      # regula falsi (Anderson-Bjorck) steps at most; 4-6 are typical
 BELLY_TOLERANCE_M = 1e-7   # the gear's and the belly's sinkages agree to 0.1 micrometre
+BELLY_TABLE_CONTINUED = 8  # nodes below the first touch that a belly table continues r to
 
 
 # Not inlined by numba: inlined, it made the kernels' first compile 207 s instead of 89 s
 # (measured). In the map kernels' fast passes (sinkage code SINKAGE_FITTED or
 # SINKAGE_BOUNDED_CLEAR) it returns at its first step.
 @njit(cache=True, nogil=True, error_model='numpy')
-def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
+def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_table=None):
     """How the weight splits between running gear and belly, and where both come to rest.
 
     Parameters
     ----------
     depth_m, density_kg_m3, model, vehicle, sinkage
         As for :func:`nrmm_point` (undisturbed snow).
+    belly_table : BellyTable, optional
+        The vehicle's :func:`belly_table` for ``model`` and ``sinkage``: f is read off it
+        where it is readable (:func:`.belly_table.tabulated_belly_fraction`), else (and
+        without it) solved.
 
     Returns
     -------
@@ -346,15 +375,8 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
 
     Notes
     -----
-    Solves z_gear(1 - f) - c = z_belly(f W / A_b) for f in [0, 1]: the gear's sinkage falls
-    and the belly's rises with f, so there is one root; f = 1 when even the whole weight on
-    the belly leaves the gear deeper than c (the vehicle is high-centred). The belly's
-    pressure-sinkage is the snow's own (:mod:`.belly`). Regula falsi with the
-    Anderson-Bjorck step (Anderson and Bjorck, "A new high order method of regula falsi
-    type for computing a root of an equation", BIT 13, 1973), bracketing, at most
-    :data:`BELLY_ITERATIONS` steps, until |g| < :data:`BELLY_TOLERANCE_M`: the same root
-    as the Illinois step it replaced, in about 7 evaluations of the two sinkages instead of
-    9 (measured on the HEMTT in 0.7-3 m of 100-400 kg/m^3 snow).
+    Solves z_gear(1 - f) - c = z_belly(f W / A_b) for f in [0, 1] (:func:`_belly_root`);
+    the belly's pressure-sinkage is the snow's own (:mod:`.belly`).
     """
     clearance = vehicle.ground_clearance_m
     z0, zw0, zwork0, p0 = _gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
@@ -363,19 +385,48 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
     # passes, which recompute the pixels where z0 > c with the user's sinkage.
     if sinkage == SINKAGE_FITTED or sinkage == SINKAGE_BOUNDED_CLEAR or not z0 > clearance:
         return 0.0, z0, zw0, zwork0, p0, 0.0, 0.0
+    f = math.nan
+    if belly_table is not None:
+        f = tabulated_belly_fraction(depth_m, density_kg_m3, z0 - clearance, model, sinkage,
+                                     belly_table)
+    if not f == f:  # not tabulated here
+        f = _belly_root(depth_m, density_kg_m3, model, vehicle, sinkage, z0 - clearance)
+    z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
+                                                    vehicle, sinkage)
+    belly_area = vehicle.belly_width_m * vehicle.belly_length_m
+    # At the root the two agree; z - c is the gear's side (it is what a rut shows).
+    return (f, z, z_w, z_work, pressure, max(z - clearance, 0.0),
+            f * (vehicle.weight_n / (belly_area * 1e3)))
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _belly_root(depth_m, density_kg_m3, model, vehicle, sinkage, gap_m):
+    """The belly's share f of :func:`belly_equilibrium` by a root search, where the gear's
+    sinkage under the whole weight exceeds the clearance by ``gap_m`` > 0.
+
+    Solves g(f) = z_gear(1 - f) - c - z_belly(f W / A_b) = 0 for f in [0, 1]: the gear's
+    sinkage falls and the belly's rises with f, so there is one root; f = 1 when even the
+    whole weight on the belly leaves the gear deeper than c (the vehicle is high-centred).
+    Regula falsi with the Anderson-Bjorck step (Anderson and Bjorck, "A new high order
+    method of regula falsi type for computing a root of an equation", BIT 13, 1973),
+    bracketing, at most :data:`BELLY_ITERATIONS` steps, until |g| <
+    :data:`BELLY_TOLERANCE_M`: the same root as the Illinois step it replaced, in about 7
+    evaluations of the two sinkages instead of 9 (measured on the HEMTT in 0.7-3 m of
+    100-400 kg/m^3 snow).
+    """
+    clearance = vehicle.ground_clearance_m
     belly_area = vehicle.belly_width_m * vehicle.belly_length_m
     belly_radius = footing_radius(belly_area)
     full_pressure = vehicle.weight_n / (belly_area * 1e3)  # belly carries W [kPa]
 
-    # g(f) = gear sinkage - clearance - belly penetration; g(0) = z0 - c > 0.
-    f_low, g_low = 0.0, z0 - clearance
-    z1, zw1, zwork1, p1 = _gear_sinkage_called(depth_m, density_kg_m3, 0.0, model, vehicle,
-                                               sinkage)
-    g_high = z1 - clearance - _belly_sinkage_called(depth_m, density_kg_m3, full_pressure,
-                                                    vehicle.belly_width_m, belly_radius,
-                                                    sinkage)
+    # g(0) = z0 - c > 0.
+    f_low, g_low = 0.0, gap_m
+    g_high = (_gear_sinkage_alone(depth_m, density_kg_m3, 0.0, model, vehicle, sinkage)
+              - clearance
+              - _belly_sinkage_called(depth_m, density_kg_m3, full_pressure,
+                                      vehicle.belly_width_m, belly_radius, sinkage))
     if not g_high < 0.0:  # high-centred: the belly carries it all
-        return 1.0, z1, zw1, zwork1, p1, max(z1 - clearance, 0.0), full_pressure
+        return 1.0
     f_high = 1.0
     f = 1.0
     side = 0
@@ -401,17 +452,113 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage):
             side = -1
         if abs(g) < BELLY_TOLERANCE_M or f_high - f_low < 1e-12:
             break
-    z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
-                                                    vehicle, sinkage)
-    # At the root the two agree; z - c is the gear's side (it is what a rut shows).
-    return f, z, z_w, z_work, pressure, max(z - clearance, 0.0), f * full_pressure
+    return f
+
+
+def _solved_nodes(vehicle, sinkage, depths, densities):
+    """f by the root search (:func:`belly_equilibrium` without a table to read) and the gap
+    z_0 - c [m] at points of the updated model (f 0 where the gap is not positive).
+
+    Plain Python loops over the map kernels' own compiled solver and gear sinkage (an njit
+    loop over them would compile both once more, about 2 s of a first map, measured),
+    called through their compiled entry points: numba's dispatch types the vehicle record
+    anew at every call, 4.5 us of the 5.4 a call took.
+    """
+    unread = unread_belly_table(MODEL_UPDATED, sinkage)
+    gear = _entry_point(_gear_sinkage_called, 1.0, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage)
+    solve = _entry_point(belly_equilibrium, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage, unread)
+    clearance = vehicle.ground_clearance_m
+    fractions, gaps = np.zeros(len(depths)), np.full(len(depths), -clearance)
+    for k, (depth, density) in enumerate(zip(depths.tolist(), densities.tolist())):
+        if depth > clearance:  # the gear cannot sink deeper than the snow
+            gaps[k] = gear(depth, density, 1.0, MODEL_UPDATED, vehicle, sinkage)[0] - clearance
+            if gaps[k] > 0.0:
+                fractions[k] = solve(depth, density, MODEL_UPDATED, vehicle, sinkage, unread)[0]
+    return fractions, gaps
+
+
+def _entry_point(dispatcher, *args):
+    """The compiled function of ``dispatcher`` for the types of ``args`` (compiled or loaded
+    first), called without numba's dispatch; the plain function under NUMBA_DISABLE_JIT."""
+    if not hasattr(dispatcher, "overloads"):
+        return dispatcher
+    signature = tuple(numba.typeof(a) for a in args)
+    if signature not in dispatcher.overloads:
+        dispatcher.compile(signature)
+    return dispatcher.overloads[signature].entry_point
+
+
+def _interpolated_ratios(ratio, cells_i, cells_j, t, s):
+    """:func:`.belly_table.interpolated_ratio` at offsets (t, s) in many cells (numpy)."""
+    a, b = cubic_weights.py_func(t), cubic_weights.py_func(s)
+    return sum(a[k] * b[m] * ratio[cells_i - 1 + k, cells_j - 1 + m]
+               for k in range(4) for m in range(4))
+
+
+def _build_belly_table(vehicle, sinkage):
+    """r = f / (z_0 - c) at the nodes and which cells pass the checks of :mod:`.belly_table`
+    (updated model)."""
+    depths = node_depth(np.arange(DEPTH_NODES, dtype=float))
+    nodes_h, nodes_rho = np.meshgrid(depths, node_density(np.arange(DENSITY_NODES, dtype=float)),
+                                     indexing="ij")
+    f, gap = (a.reshape(nodes_h.shape)
+              for a in _solved_nodes(vehicle, sinkage, nodes_h.ravel(), nodes_rho.ravel()))
+    clear = ~(gap > 0.0)
+    ratio = np.full(f.shape, np.nan)
+    touching = ~clear & (f < 1.0)
+    ratio[touching] = f[touching] / gap[touching]
+    # r continued below the first touch (the gap grows with depth) by the quadratic of the
+    # three nodes above it, BELLY_TABLE_CONTINUED nodes deep: a stencil reaches two nodes
+    # past a touching pixel in depth, more across the touch line (which runs deeper with
+    # the density, about a node in depth per node in density).
+    for j in range(DENSITY_NODES):
+        below = 0  # clear nodes met since the last touching one
+        for i in range(DEPTH_NODES - 4, -1, -1):
+            if not clear[i, j]:
+                below = 0
+                continue
+            below += 1
+            if below <= BELLY_TABLE_CONTINUED and np.isfinite(ratio[i + 1:i + 4, j]).all():
+                ratio[i, j] = 3.0 * ratio[i + 1, j] - 3.0 * ratio[i + 2, j] + ratio[i + 3, j]
+    # Candidate cells (i, j): a 4 x 4 stencil with r everywhere, on one side of 64 cm.
+    candidate = np.zeros(ratio.shape, bool)
+    candidate[1:-2, 1:-2] = np.lib.stride_tricks.sliding_window_view(
+        np.isfinite(ratio), (4, 4)).all(axis=(2, 3))
+    candidate[1:-2][(depths[:-3] < FIT_DEPTH_M) & (FIT_DEPTH_M < depths[3:])] = False
+    cells_i, cells_j = np.nonzero(candidate)
+    # The centre of a cell is where a cubic's error between its nodes peaks.
+    f_exact, gap_exact = _solved_nodes(vehicle, sinkage, node_depth(cells_i + 0.5),
+                                       node_density(cells_j + 0.5))
+    read = _interpolated_ratios(ratio, cells_i, cells_j, 0.5, 0.5)
+    good = ~(gap_exact > 0.0) | (np.abs(read * gap_exact - f_exact) <= BELLY_TABLE_TOLERANCE)
+    readable = np.zeros(ratio.shape, np.uint8)
+    readable[cells_i[good], cells_j[good]] = 1
+    return ratio, readable
+
+
+@functools.lru_cache(maxsize=64)
+def belly_table(vehicle, model, sinkage) -> BellyTable:
+    """The belly share table of ``vehicle`` (:mod:`.belly_table`) for a model and sinkage
+    code, built once per process (about 0.1 s): the map kernels and ``snowmap point``
+    read the same one, so their numbers agree to the bit. The legacy model's (whose
+    tracked sinkage steps with pressure) and an unknown code's read nothing."""
+    if model == MODEL_UPDATED and sinkage in (SINKAGE_BOUNDED, SINKAGE_UNBOUNDED):
+        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), int(model), int(sinkage))
+    return unread_belly_table(model, sinkage)
+
+
+@functools.lru_cache(maxsize=8)
+def unread_belly_table(model, sinkage) -> BellyTable:
+    """A :class:`.belly_table.BellyTable` with no readable cell: every belly is solved."""
+    return BellyTable(np.full((DEPTH_NODES, DENSITY_NODES), np.nan),
+                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), int(model), int(sinkage))
 
 
 # Inlined by numba into its callers: LLVM does not inline a function this large by itself,
 # and the call left it opaque to the kernel's loop (a map pixel ~18 % slower, measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle,
-              sinkage=SINKAGE_BOUNDED):
+              sinkage=SINKAGE_BOUNDED, belly_table=None):
     """Sinkage, belly, snow, grade and rolling resistance and chain-free traction at one point.
 
     Parameters are those of :func:`nrmm_point` without ``chains``.
@@ -439,10 +586,17 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
     normal = normal_load(weight, slope_rad)
     snow_free = depth_m == 0.0 and surface != SURFACE_ICE
     if surface == SURFACE_UNDISTURBED and not snow_free:
-        (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
-         # np.int64: a map pass passes its sinkage code as a compile-time literal, and numba
-         # would compile the solver once per literal (5 s more of a first map, measured).
-         _) = belly_equilibrium(depth_m, density_kg_m3, model, vehicle, np.int64(sinkage))
+        # np.int64: a map pass passes its codes as compile-time literals, and numba would
+        # compile these functions once per literal (5 s more of a first map, measured); as
+        # plain ints, belly_table builds its table with the map's own compiled functions.
+        if sinkage == SINKAGE_FITTED or sinkage == SINKAGE_BOUNDED_CLEAR:
+            # The map kernels' passes with the belly clear: belly_equilibrium's first step.
+            z, max_sinkage, work_max_sinkage, pressure = _gear_sinkage_called(
+                depth_m, density_kg_m3, 1.0, np.int64(model), vehicle, np.int64(sinkage))
+        else:
+            (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
+             _) = belly_equilibrium(depth_m, density_kg_m3, np.int64(model), vehicle,
+                                    np.int64(sinkage), belly_table)
         if model == MODEL_UPDATED:
             strength = strength_updated(density_kg_m3)
             snow_mr = motion_resistance_updated(

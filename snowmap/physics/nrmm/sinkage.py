@@ -25,6 +25,7 @@ from numba import njit
 
 from snowmap.codes import KIND_WHEELED, SINKAGE_FITTED, SINKAGE_UNBOUNDED
 from snowmap.physics import elementary
+from snowmap.physics.interpolation import cubic_node, cubic_weights
 
 # Updated model regression constants, Sec. 3.1 of [1] (docs/models.md note 1).
 SIZE_CONSTANT_M = 0.614817             # b_s of Eq. 9 [m]
@@ -51,7 +52,6 @@ _PRESSURE_RATIO_MAX = 700.0
 BULB_RATIO_NODES = 129
 BULB_DEPTH_NODES = 129
 _BULB_RATIO_STEP = _PRESSURE_RATIO_MAX / (1.0 + _PRESSURE_RATIO_MAX) / (BULB_RATIO_NODES - 1)
-_SIXTH = 1.0 / 6.0
 # Gauss-Legendre nodes per table interval in s when the table is built: with 8 the
 # tabulated integrals agree with scipy.integrate.quad to 1e-6 or better (the test's bound).
 _BULB_BUILD_NODES = 8
@@ -519,23 +519,6 @@ def stress_ratio_boussinesq(depth_below_m, radius_m):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _cubic_node(position, nodes):
-    """Index i of the node left of ``position`` (in steps of a uniform grid of ``nodes``
-    nodes), kept where i - 1 and i + 2 exist, and the offset position - i, in [-1, 2]."""
-    i = min(max(int(position), 1), nodes - 3)
-    return i, position - i
-
-
-@njit(cache=True, nogil=True, error_model='numpy')
-def _cubic_weights(t):
-    """Lagrange weights of the nodes -1, 0, 1, 2 of a uniform grid at offset t."""
-    t_minus_1, t_minus_2, t_plus_1 = t - 1.0, t - 2.0, t + 1.0
-    # Products, not divisions by 6 (a division costs 5-10 multiplications' time).
-    return (-_SIXTH * t * t_minus_1 * t_minus_2, 0.5 * t_plus_1 * t_minus_1 * t_minus_2,
-            -0.5 * t_plus_1 * t * t_minus_2, _SIXTH * t_plus_1 * t * t_minus_1)
-
-
-@njit(cache=True, nogil=True, error_model='numpy')
 def _bulb_row(i, j, c0, c1, c2, c3, k):
     """Row i of table k of :data:`_BULB_TABLE`, interpolated between s nodes j - 1 .. j + 2."""
     # An unsigned index into the flat table: numba adds no wrap-around of negative indexes.
@@ -547,8 +530,8 @@ def _bulb_row(i, j, c0, c1, c2, c3, k):
 @njit(cache=True, nogil=True, error_model='numpy')
 def _bulb_integrals(i, w0, w1, w2, w3, s):
     """F_z and F_W at table coordinate s, the pressure ratio's node i and weights w."""
-    j, t = _cubic_node(s * (BULB_DEPTH_NODES - 1), BULB_DEPTH_NODES)
-    c0, c1, c2, c3 = _cubic_weights(t)
+    j, t = cubic_node(s * (BULB_DEPTH_NODES - 1), BULB_DEPTH_NODES)
+    c0, c1, c2, c3 = cubic_weights(t)
     f_z = (w0 * _bulb_row(i - 1, j, c0, c1, c2, c3, 0) + w1 * _bulb_row(i, j, c0, c1, c2, c3, 0)
            + w2 * _bulb_row(i + 1, j, c0, c1, c2, c3, 0)
            + w3 * _bulb_row(i + 2, j, c0, c1, c2, c3, 0))
@@ -630,8 +613,8 @@ def compaction_layer_depths(depth_m, pressure_kpa, strength_kpa, footing_radius_
     x = _PRESSURE_RATIO_MAX
     if strength_kpa > 0.0:
         x = min(pressure_kpa / strength_kpa, _PRESSURE_RATIO_MAX)
-    i, t = _cubic_node(x / (1.0 + x) * (1.0 / _BULB_RATIO_STEP), BULB_RATIO_NODES)
-    w0, w1, w2, w3 = _cubic_weights(t)
+    i, t = cubic_node(x / (1.0 + x) * (1.0 / _BULB_RATIO_STEP), BULB_RATIO_NODES)
+    w0, w1, w2, w3 = cubic_weights(t)
     q = footing_radius_m * math.sqrt(1.0 + 1.5 * x)
     top_z, top_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + FIT_DEPTH_M))
     bottom_z, bottom_w = _bulb_integrals(i, w0, w1, w2, w3, q / (q + depth_m))

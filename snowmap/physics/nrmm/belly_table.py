@@ -1,0 +1,134 @@
+"""The belly's share of the weight, tabulated per vehicle over snow depth and density.
+
+Where a vehicle's gear sinks deeper than its ground clearance, :func:`.model.belly_equilibrium`
+solves for the share f = W_b / W of the weight that the belly carries, by a root search of
+about nine evaluations of the deep-snow sinkage of the gear and of the belly: about 1 us
+per pixel, 5-50x a pixel whose belly is clear. f depends on the snow only through its depth
+h and density rho_0 (slope, substrate and chains act after it), so a map can read it off a
+table of the vehicle's own solution, solved once per node by the same root search.
+
+What is tabulated is the ratio r = f / (z_0 - c) of the share to the gap between the gear's
+sinkage under the whole weight, z_0, and the clearance c: the caller knows z_0 exactly
+(it decides whether the belly touches), and f = r (z_0 - c) then starts from 0 at the
+belly's first touch without the kink f itself has there, where most dragging pixels of a
+map lie. Below the first touch (nodes where z_0 <= c) r is continued by quadratic
+extrapolation along the depth axis, so that cells next to the touch line read too.
+
+The table (:class:`BellyTable`, built by :func:`.model.belly_table`):
+
+* Nodes uniform in u = h / (h + 1 m) (:data:`DEPTH_NODES`, from h = 0 to the deepest valid
+  snow, 50 m: steps of about 1 % of h where bellies drag, 0.5-5 m) and in rho_0
+  (:data:`DENSITY_NODES`, 20-916 kg/m^3 in steps of 7 kg/m^3), read by bicubic Lagrange
+  interpolation (:mod:`snowmap.physics.interpolation`).
+* A cell is read only where the interpolation is known good: its 4 x 4 nodes all have r
+  (none high-centred, f = 1, the other kink of f), none of them across the fitted depth of
+  64 cm (where the sinkage's slope with depth drops), and the f it gives agrees within
+  :data:`TOLERANCE` with the root search at the cell's centre (where the error of a cubic
+  between its nodes peaks; if the belly touches there). Elsewhere (the legacy model too, whose
+  tracked sinkage steps with pressure) the pixel is solved as before.
+
+What it changes: f within :data:`TOLERANCE` (1e-5) of the root search, whose own
+tolerance (1e-7 m on the sinkages) leaves f uncertain by up to about 1e-5 where the
+sinkages change slowly with f; the sinkage, the resistances and the speed then follow from
+that f by the same equations. For a 200 kN vehicle 1e-5 of the weight is 2 N of drawbar.
+Fitted on nothing: the table is the model's own solution at its nodes.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from snowmap.codes import MODEL_UPDATED
+from snowmap.physics.interpolation import cubic_weights
+from snowmap.physics.snow import MAX_SNOW_DEPTH_M
+
+DEPTH_NODES = 257
+DENSITY_NODES = 129
+DEPTH_SCALE_M = 1.0  # u = h / (h + DEPTH_SCALE_M)
+DENSITY_FIRST_KG_M3 = 20.0
+DENSITY_STEP_KG_M3 = 7.0  # to 916 kg/m^3, about ice (917)
+_DEPTH_STEP = MAX_SNOW_DEPTH_M / (MAX_SNOW_DEPTH_M + DEPTH_SCALE_M) / (DEPTH_NODES - 1)
+TOLERANCE = 1e-5  # on f [-], checked at the centre of every cell read
+
+
+class BellyTable(NamedTuple):
+    """A vehicle's belly share f(h, rho_0) for one model and sinkage code.
+
+    ratio      float64 (DEPTH_NODES, DENSITY_NODES): r = f / (z_0 - c) at the nodes
+               [1/m], NaN where there is none
+    readable   uint8 (DEPTH_NODES, DENSITY_NODES): 1 where the cell from node (i, j) to
+               (i + 1, j + 1) is read off the table, 0 where it is solved
+    model      ``codes.MODEL_*`` it was built for (the legacy model's table reads nothing)
+    sinkage    ``codes.SINKAGE_*`` it was built for
+    """
+
+    ratio: np.ndarray
+    readable: np.ndarray
+    model: int
+    sinkage: int
+
+
+def node_depth(position):
+    """Snow depth h [m] at (fractional) node positions of the depth axis (numpy)."""
+    u = position * _DEPTH_STEP
+    return DEPTH_SCALE_M * u / (1.0 - u)
+
+
+def node_density(position):
+    """Snow density rho_0 [kg/m^3] at (fractional) node positions of the density axis
+    (numpy)."""
+    return DENSITY_FIRST_KG_M3 + position * DENSITY_STEP_KG_M3
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def interpolated_ratio(ratio, i, j, t, s):
+    """Bicubic r at offsets (t, s) from node (i, j), from nodes i - 1 .. i + 2, j - 1 .. j + 2."""
+    a0, a1, a2, a3 = cubic_weights(t)
+    b0, b1, b2, b3 = cubic_weights(s)
+    total = 0.0
+    for k, a in enumerate((a0, a1, a2, a3)):
+        row = ratio[i - 1 + k]
+        total += a * (b0 * row[j - 1] + b1 * row[j] + b2 * row[j + 1] + b3 * row[j + 2])
+    return total
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, sinkage, table):
+    """The belly's share f of the weight read off a vehicle's table, or NaN where it is not.
+
+    Parameters
+    ----------
+    depth_m : float
+        Undisturbed snow depth h [m].
+    density_kg_m3 : float
+        Initial snow density rho_0 [kg/m^3].
+    gap_m : float
+        z_0 - c [m], > 0: how far the gear's sinkage under the whole weight passes the
+        ground clearance.
+    model, sinkage : int
+        ``codes.MODEL_*`` and ``codes.SINKAGE_*`` of the caller: a table built for others
+        reads nothing.
+    table : BellyTable
+
+    Returns
+    -------
+    float
+        f = r (z_0 - c) [-] within :data:`TOLERANCE` of :func:`.model.belly_equilibrium`'s
+        root search, or NaN where the cell is not readable or f reaches 1 (the caller
+        solves).
+    """
+    if not (model == MODEL_UPDATED and table.model == model and table.sinkage == sinkage):
+        return np.nan
+    p = depth_m / (depth_m + DEPTH_SCALE_M) * (1.0 / _DEPTH_STEP)
+    q = (density_kg_m3 - DENSITY_FIRST_KG_M3) * (1.0 / DENSITY_STEP_KG_M3)
+    # Cells with a node on each side: i - 1 and i + 2 exist (NaN fails both tests).
+    if not (1.0 <= p < DEPTH_NODES - 2 and 1.0 <= q < DENSITY_NODES - 2):
+        return np.nan
+    i, j = int(p), int(q)
+    if table.readable[i, j] == 0:
+        return np.nan
+    f = interpolated_ratio(table.ratio, i, j, p - i, q - j) * gap_m
+    return f if f < 1.0 else np.nan
