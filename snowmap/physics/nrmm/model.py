@@ -112,7 +112,9 @@ from snowmap.physics.nrmm.resistance import (
     rolling_resistance_coefficient,
 )
 from snowmap.physics.nrmm.sinkage import (
+    FINAL_DENSITY_UPDATED_KG_M3,
     FIT_DEPTH_M,
+    SIZE_CONSTANT_M,
     footing_radius,
     sinkage_legacy,
     sinkage_updated_deep,
@@ -520,17 +522,31 @@ def _build_belly_table(vehicle, sinkage):
             below += 1
             if below <= BELLY_TABLE_CONTINUED and np.isfinite(ratio[i + 1:i + 4, j]).all():
                 ratio[i, j] = 3.0 * ratio[i + 1, j] - 3.0 * ratio[i + 2, j] + ratio[i + 3, j]
-    # Candidate cells (i, j): a 4 x 4 stencil with r everywhere, on one side of 64 cm.
+    # Candidate cells (i, j): a 4 x 4 stencil with r everywhere, not across a kink of the
+    # sinkages: the fitted depth, 64 cm, and the densities at which Eq. 9 compacts nothing
+    # under a footing as wide as the gear's or the belly's (z_w = 0 beyond them).
     candidate = np.zeros(ratio.shape, bool)
     candidate[1:-2, 1:-2] = np.lib.stride_tricks.sliding_window_view(
         np.isfinite(ratio), (4, 4)).all(axis=(2, 3))
     candidate[1:-2][(depths[:-3] < FIT_DEPTH_M) & (FIT_DEPTH_M < depths[3:])] = False
+    densities = node_density(np.arange(DENSITY_NODES, dtype=float))
+    for width in (vehicle.width_m, vehicle.belly_width_m):
+        kink = FINAL_DENSITY_UPDATED_KG_M3 * (1.0 + SIZE_CONSTANT_M / width)
+        candidate[:, 1:-2][:, (densities[:-3] < kink) & (kink < densities[3:])] = False
     cells_i, cells_j = np.nonzero(candidate)
-    # The centre of a cell is where a cubic's error between its nodes peaks.
-    f_exact, gap_exact = _solved_nodes(vehicle, sinkage, node_depth(cells_i + 0.5),
-                                       node_density(cells_j + 0.5))
-    read = _interpolated_ratios(ratio, cells_i, cells_j, 0.5, 0.5)
-    good = ~(gap_exact > 0.0) | (np.abs(read * gap_exact - f_exact) <= BELLY_TABLE_TOLERANCE)
+    # Checked at the centre, where a cubic's error between its nodes peaks; where r is
+    # continued (a stencil with a clear node) also at the midpoints of the four edges.
+    continued = np.zeros(ratio.shape, bool)
+    continued[1:-2, 1:-2] = np.lib.stride_tricks.sliding_window_view(
+        clear, (4, 4)).any(axis=(2, 3))
+    good = np.ones(cells_i.size, bool)
+    for t, s in ((0.5, 0.5), (0.5, 0.0), (0.5, 1.0), (0.0, 0.5), (1.0, 0.5)):
+        at = (slice(None) if t == s else continued[cells_i, cells_j])
+        f_exact, gap_exact = _solved_nodes(vehicle, sinkage, node_depth(cells_i[at] + t),
+                                           node_density(cells_j[at] + s))
+        read = _interpolated_ratios(ratio, cells_i[at], cells_j[at], t, s)
+        good[at] &= ~(gap_exact > 0.0) | (np.abs(read * gap_exact - f_exact)
+                                          <= BELLY_TABLE_TOLERANCE)
     readable = np.zeros(ratio.shape, np.uint8)
     readable[cells_i[good], cells_j[good]] = 1
     return ratio, readable
@@ -683,7 +699,9 @@ def nrmm_with_chains(base, surface, chains, vehicle):
 
     if usable > total:
         reason = REASON_GO
-    elif base.belly_penetration_m > 0.0:
+    # The belly touches where it carries load (its penetration is 0 on snow it cannot
+    # compact: denser than Eq. 9's compacted state under its width).
+    elif base.belly_penetration_m > 0.0 or base.belly_load_n > 0.0:
         reason = REASON_BELLY
     else:
         reason = REASON_TRACTION
