@@ -39,7 +39,15 @@ from snowmap.codes import (
     SURFACE_UNDISTURBED,
 )
 from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
-from snowmap.physics.nrmm.model import NrmmBase, belly_table, nrmm_base, nrmm_with_chains, unread_belly_table
+from snowmap.physics.nrmm.model import (
+    NrmmBase,
+    belly_table,
+    gear_sinkage_called,
+    nrmm_base,
+    nrmm_with_chains,
+    snow_resistance_updated,
+    unread_belly_table,
+)
 from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 
@@ -62,6 +70,8 @@ KEPT_FLOAT_FIELDS = ("sinkage_m", "max_sinkage_m", "snow_resistance_n", "slope_r
 KEPT_FLAG_FIELDS = ("on_ice", "out_of_range")
 _BELLY_DRAG_ROW = KEPT_FLOAT_FIELDS.index("belly_drag_n")
 _SINKAGE_ROW = KEPT_FLOAT_FIELDS.index("sinkage_m")
+_MAX_SINKAGE_ROW = KEPT_FLOAT_FIELDS.index("max_sinkage_m")
+_SNOW_MR_ROW = KEPT_FLOAT_FIELDS.index("snow_resistance_n")
 
 
 def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
@@ -227,8 +237,7 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
                            default_surface, default_substrate, vehicle, table, floats_kept,
                            flags_kept)
         if sinkage == SINKAGE_BOUNDED:
-            _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            vehicle, table, floats_kept, flags_kept)
+            _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept)
         _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
                           model, vehicle, floats_kept, flags_kept, sinkage, table)
     elif model == MODEL_LEGACY:
@@ -241,16 +250,18 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
 
 
-def _fast_pass_for(model, sinkage_code):
-    """A vectorised base pass of a row for one model: nrmm_base with an internal sinkage
-    code (``codes.SINKAGE_FITTED`` or ``SINKAGE_BOUNDED_CLEAR``, the belly clear), compiled
-    with the model and the sinkage code as constants.
+def _fast_pass_for(model):
+    """A vectorised base pass of a row for one model: nrmm_base with the internal sinkage
+    code ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the belly clear), compiled with
+    the model and the code as constants.
 
     With them fixed, LLVM drops the other model's code (the legacy model's pow and acos
     calls would keep the updated model's loop from vectorising) and, once it has inlined
-    ``belly_equilibrium`` (which returns at its first step for these codes), the belly's
-    root search; with SINKAGE_FITTED also the table reads of the bounded sinkage.
+    the gear's sinkage (nrmm_base's call for this code), the table reads of the bounded
+    sinkage and the belly's root search.
     """
+    sinkage_code = SINKAGE_FITTED
+
     @njit(cache=True, nogil=True, error_model='numpy')
     def fast_pass(depth_m, density_kg_m3, slope_rad, surface, substrate, default_surface,
                   default_substrate, vehicle, table, floats_kept, flags_kept):
@@ -285,48 +296,32 @@ def _fast_pass_for(model, sinkage_code):
     return fast_pass
 
 
-_fast_pass_updated = _fast_pass_for(MODEL_UPDATED, SINKAGE_FITTED)
-_fast_pass_legacy = _fast_pass_for(MODEL_LEGACY, SINKAGE_FITTED)
-_bounded_pass = _fast_pass_for(MODEL_UPDATED, SINKAGE_BOUNDED_CLEAR)
+_fast_pass_updated = _fast_pass_for(MODEL_UPDATED)
+_fast_pass_legacy = _fast_pass_for(MODEL_LEGACY)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _deep_snow_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
-                    table, floats_kept, flags_kept):
-    """After the fast pass, bounded updated model: nrmm_base with SINKAGE_BOUNDED_CLEAR over
-    the undisturbed snow deeper than the fitted 64 cm, overwriting its kept fields.
+def _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept):
+    """After the fast pass, bounded updated model: where undisturbed snow is deeper than the
+    fitted 64 cm, the belly-clear sinkage (SINKAGE_BOUNDED_CLEAR) overwrites the fast pass's
+    three fields that the bound changes: the sinkage, its asymptote and the snow motion
+    resistance (the rest of nrmm_base does not depend on the sinkage while the belly is
+    clear; tests/physics/test_nrmm_deep.py checks the whole base against nrmm_base).
 
-    The pixels are gathered into arrays of their own, so that the rest of the row (the
-    vectorised fast pass) does not pay for the table reads. The belly stays
-    clear here: :func:`_belly_pass` recomputes the pixels where it is not.
+    Scalar: the pressure bulb's table reads keep LLVM from vectorising the loop. The belly
+    stays clear here: :func:`_belly_pass` recomputes the pixels where it is not.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
-    nx = status.size
-    index = np.empty(nx, np.int64)
-    m = 0
-    for j in range(nx):
+    sinkage, max_sinkage = floats_kept[_SINKAGE_ROW], floats_kept[_MAX_SINKAGE_ROW]
+    snow_mr = floats_kept[_SNOW_MR_ROW]
+    code = np.int64(SINKAGE_BOUNDED_CLEAR)  # as nrmm_base passes it: one compile
+    for j in range(status.size):
         if (status[j] == _PIXEL_OK and surf[j] == SURFACE_UNDISTURBED
                 and depth_m[j] > FIT_DEPTH_M):
-            index[m] = j
-            m += 1
-    if m == 0:
-        return
-    d, rho, s = np.empty(m), np.empty(m), np.empty(m)
-    sub = np.empty(m, np.int8)
-    for k in range(m):
-        j = index[k]
-        d[k], rho[k], s[k], sub[k] = depth_m[j], density_kg_m3[j], slope_rad[j], substrate[j]
-    floats_deep = np.empty((len(KEPT_FLOAT_FIELDS), m))
-    flags_deep = np.empty((len(KEPT_FLAG_FIELDS) + 2, m), np.uint16)
-    _bounded_pass(d, rho, s, np.full(m, SURFACE_UNDISTURBED, np.int8), sub,
-                  SURFACE_UNDISTURBED, default_substrate, vehicle, table, floats_deep,
-                  flags_deep)
-    for k in range(m):
-        j = index[k]
-        for f in range(len(KEPT_FLOAT_FIELDS)):
-            floats_kept[f, j] = floats_deep[f, k]
-        for f in range(len(KEPT_FLAG_FIELDS)):
-            flags_kept[f, j] = flags_deep[f, k]
+            z, z_w, z_work, pressure = gear_sinkage_called(
+                depth_m[j], density_kg_m3[j], 1.0, np.int64(MODEL_UPDATED), vehicle, code)
+            sinkage[j], max_sinkage[j] = z, z_w
+            snow_mr[j] = snow_resistance_updated(density_kg_m3[j], z_work, pressure, vehicle)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

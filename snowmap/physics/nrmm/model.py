@@ -320,7 +320,7 @@ def gear_sinkage(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _gear_sinkage_called(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage):
+def gear_sinkage_called(depth_m, density_kg_m3, load_fraction, model, vehicle, sinkage):
     """:func:`gear_sinkage`, called rather than inlined: the belly solver evaluates it 4-8
     times, and as many inlined copies of the deep-snow sinkage were most of the map
     kernels' first compile (measured with the quadrature the tables replaced)."""
@@ -338,7 +338,7 @@ def _gear_sinkage_alone(depth_m, density_kg_m3, load_fraction, model, vehicle, s
 def _belly_sinkage_called(depth_m, density_kg_m3, pressure_kpa, belly_width_m,
                           belly_radius_m, sinkage):
     """:func:`.belly.belly_sinkage`, called rather than inlined (see
-    :func:`_gear_sinkage_called`)."""
+    :func:`gear_sinkage_called`)."""
     return belly_sinkage(depth_m, density_kg_m3, pressure_kpa, belly_width_m, belly_radius_m,
                          sinkage)
 
@@ -381,7 +381,7 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
     the belly's pressure-sinkage is the snow's own (:mod:`.belly`).
     """
     clearance = vehicle.ground_clearance_m
-    z0, zw0, zwork0, p0 = _gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
+    z0, zw0, zwork0, p0 = gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
                                                sinkage)
     # SINKAGE_FITTED and _BOUNDED_CLEAR take the belly as clear: the map kernels' fast
     # passes, which recompute the pixels where z0 > c with the user's sinkage.
@@ -393,7 +393,7 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
                                      belly_table)
     if not f == f:  # not tabulated here
         f = _belly_root(depth_m, density_kg_m3, model, vehicle, sinkage, z0 - clearance)
-    z, z_w, z_work, pressure = _gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
+    z, z_w, z_work, pressure = gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
                                                     vehicle, sinkage)
     belly_area = vehicle.belly_width_m * vehicle.belly_length_m
     # At the root the two agree; z - c is the gear's side (it is what a rut shows).
@@ -467,7 +467,7 @@ def _solved_nodes(vehicle, sinkage, depths, densities):
     anew at every call, 4.5 us of the 5.4 a call took.
     """
     unread = unread_belly_table(MODEL_UPDATED, sinkage)
-    gear = _entry_point(_gear_sinkage_called, 1.0, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage)
+    gear = _entry_point(gear_sinkage_called, 1.0, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage)
     solve = _entry_point(belly_equilibrium, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage, unread)
     clearance = vehicle.ground_clearance_m
     fractions, gaps = np.zeros(len(depths)), np.full(len(depths), -clearance)
@@ -570,6 +570,19 @@ def unread_belly_table(model, sinkage) -> BellyTable:
                       np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), int(model), int(sinkage))
 
 
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def snow_resistance_updated(density_kg_m3, work_max_sinkage_m, pressure_kpa, vehicle):
+    """Snow motion resistance of the updated model for the gear's sinkage state [N]: Eq. 25
+    of [1] (:func:`.resistance.motion_resistance_updated`) with the compaction work fraction
+    of Wong's pressure-sinkage law at the gear's pressure; ``work_max_sinkage_m`` is z_w of
+    the work depth (:func:`gear_sinkage`). Apart from :func:`nrmm_base` for the map kernels'
+    deep-snow pass, which recomputes only this and the sinkage."""
+    strength = strength_updated(density_kg_m3)
+    return motion_resistance_updated(vehicle.width_m, work_max_sinkage_m, strength,
+                                     compaction_work_fraction_wong(pressure_kpa, strength),
+                                     vehicle.axles)
+
+
 # Inlined by numba into its callers: LLVM does not inline a function this large by itself,
 # and the call left it opaque to the kernel's loop (a map pixel ~18 % slower, measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
@@ -607,17 +620,15 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
         # plain ints, belly_table builds its table with the map's own compiled functions.
         if sinkage == SINKAGE_FITTED or sinkage == SINKAGE_BOUNDED_CLEAR:
             # The map kernels' passes with the belly clear: belly_equilibrium's first step.
-            z, max_sinkage, work_max_sinkage, pressure = _gear_sinkage_called(
+            z, max_sinkage, work_max_sinkage, pressure = gear_sinkage_called(
                 depth_m, density_kg_m3, 1.0, np.int64(model), vehicle, np.int64(sinkage))
         else:
             (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
              _) = belly_equilibrium(depth_m, density_kg_m3, np.int64(model), vehicle,
                                     np.int64(sinkage), belly_table)
         if model == MODEL_UPDATED:
-            strength = strength_updated(density_kg_m3)
-            snow_mr = motion_resistance_updated(
-                width, work_max_sinkage, strength,
-                compaction_work_fraction_wong(pressure, strength), vehicle.axles)
+            snow_mr = snow_resistance_updated(density_kg_m3, work_max_sinkage, pressure,
+                                              vehicle)
         elif wheeled:
             snow_mr = motion_resistance_wheeled_legacy(
                 depth_m, density_kg_m3, width, vehicle.tire_radius_m, z,
