@@ -94,6 +94,27 @@ def _arrays(side: int) -> dict[str, np.ndarray]:
             "substrate": np.full((side, side), CLASS_ABSENT, np.int8)}
 
 
+def _pixel_classes(arrays, got) -> dict[str, dict[str, np.ndarray]]:
+    """The mapped pixels of ``arrays`` by the kernel passes they take: within the fitted
+    64 cm, deeper with the belly clear, the belly on the snow; each class gathered into rows
+    of 1024 pixels (kernel inputs)."""
+    depth = arrays["depth_m"]
+    mapped = got["nogo", "nochains"] != NOGO_NODATA
+    belly = mapped & (got["belly_drag", "nochains"] > 0)
+    masks = {"within the fitted 64 cm": mapped & ~belly & (depth <= FIT_DEPTH_M),
+             "deeper, the belly clear": mapped & ~belly & (depth > FIT_DEPTH_M),
+             "the belly on the snow": belly}
+    classes = {}
+    for name, mask in masks.items():
+        if mask.sum() < 1024:
+            continue
+        n = int(mask.sum()) // 1024 * 1024
+        rows = {key: arrays[key][mask][:n].reshape(-1, 1024)
+                for key in ("depth_m", "density_kg_m3", "slope_rad", "surface", "substrate")}
+        classes[name] = rows
+    return classes
+
+
 def _numpy_chain(arrays, vehicle):
     blocks = nrmm_numpy(arrays["depth_m"], arrays["density_kg_m3"], arrays["slope_rad"], vehicle,
                         chains=(False, True), substrate=SUBSTRATE_SOIL)
@@ -146,10 +167,15 @@ def kernel_throughput() -> Section:
                 numba.set_num_threads(threads)
         return run
 
-    seconds, seconds_1, seconds_job, seconds_np, seconds_fit, seconds_fit_1 = best_of_interleaved(
+    # The scene's pixels by the passes they take (kernels/nrmm.py), each class gathered into
+    # rows of its own: what a pixel of each costs.
+    classes = _pixel_classes(arrays, got)
+    class_calls = [on_one_thread(_kernel_call(a, job)) for a in classes.values()]
+    (seconds, seconds_1, seconds_job, seconds_np, seconds_fit, seconds_fit_1,
+     *seconds_class) = best_of_interleaved(
         KERNEL_REPEATS, [kernel, on_one_thread(kernel), lambda: job.compute(arrays),
                          lambda: _numpy_chain(arrays, vehicle), kernel_fitted,
-                         on_one_thread(kernel_fitted)])
+                         on_one_thread(kernel_fitted)] + class_calls)
 
     mismatches = []
     # The NumPy chain has the seed's equations only (no deep-snow bound, no belly model):
@@ -165,6 +191,10 @@ def kernel_throughput() -> Section:
     deep = float(np.nanmean(arrays["depth_m"] > FIT_DEPTH_M))
     belly = float(np.mean(got["belly_drag", "nochains"] > 0))
     ns, ns_fit = seconds_1 * 1e9 / pixels, seconds_fit_1 * 1e9 / pixels
+    mapped = sum(a["depth_m"].size for a in classes.values())
+    class_rows = [f"| {name} | {a['depth_m'].size / mapped:.1%} | {t * 1e9 / a['depth_m'].size:.0f} "
+                  f"| {t / sum(seconds_class):.0%} |"
+                  for (name, a), t in zip(classes.items(), seconds_class)]
     met = rate >= 100.0 and rate / rate_np >= 10.0
     verdict = "met" if met else (
         "missed: " + "; ".join(([f"{rate:.1f} Mpx/s is short of 100 Mpx/s"] if rate < 100.0 else [])
@@ -193,13 +223,25 @@ def kernel_throughput() -> Section:
         f"sinkage was fitted on, and on {belly:.1%} the HEMTT's belly touches the snow. On one "
         f"thread a pixel costs {ns:.0f} ns here, against {ns_fit:.0f} ns with the same snow cut "
         "to 64 cm, where only the vectorised passes run: the difference is the deep-snow "
-        "physics. Below 64 cm the pass of the pressure-bulb bound reads its bicubic table "
-        "(`physics/nrmm/sinkage.py`), which LLVM does not vectorise (it cannot bound the "
-        "table reads), and where the gear sinks past its clearance the belly equilibrium is "
-        "a root search of about 7 steps, each a gear and a belly sinkage (scalar, with early "
-        "exits): most of the difference, on a few per cent of the pixels. A cheaper map of "
-        "deep snow needs fewer belly steps (a per-vehicle start from a table in depth and "
-        "density) and a vectorised table read, not another instruction set.",
+        "physics. The mapped pixels by the passes they take, each class gathered into rows of "
+        "its own (one thread, both chain scenarios):",
+        "",
+        "| pixels | share | ns per pixel | share of the time |",
+        "|---|---|---|---|",
+        *class_rows,
+        "",
+        "Snow within the fitted 64 cm runs only the vectorised passes. Deeper snow adds the "
+        "pass of the pressure-bulb bound (the sinkage, its asymptote and the snow resistance "
+        "recomputed, `kernels/nrmm.py: _deep_snow_pass`): scalar, because it reads the "
+        "bicubic tables of `physics/nrmm/sinkage.py` (two 4 x 4 reads of two tables) in a call "
+        "LLVM does not inline; inlined, the loop vectorised but the first compile of a map "
+        "doubled (measured). Where the gear sinks past its clearance the belly's share of the "
+        "weight is read off the vehicle's table (`physics/nrmm/belly_table.py`) or, where it "
+        "cannot be read, solved by a root search of about 7 steps; either way the pixel then "
+        "evaluates the gear's sinkage and the belly's drag, scalar. To reach 100 Mpx/s on this "
+        "scene a deep pixel would have to cost what a shallow one does: that needs the deep "
+        "column's state tabulated per vehicle and read in vectorised code, not another "
+        "instruction set.",
         "",
         f"Best of {KERNEL_REPEATS}, every timing of this figure taken in turns, so that a busy "
         "spell of the machine hits all alike. The goal is judged on the first row: the kernel, "
