@@ -150,11 +150,12 @@ def kernel_throughput() -> Section:
     arrays = _arrays(KERNEL_SIDE)
     pixels = KERNEL_SIDE ** 2
     got = job.compute(arrays)  # compiles the kernel vectorised, or loads it from the cache
-    expected = _numpy_chain(arrays, vehicle)
     kernel = _kernel_call(arrays, job)
     # The same scene with its snow cut to the deepest the sinkage model was fitted on: what
-    # the kernel costs where neither the deep-snow bound nor the belly solver runs.
+    # the kernel costs where neither the deep-snow bound nor the belly solver runs, and where
+    # the NumPy chain (the seed's equations only) computes the same model.
     fitted = dict(arrays, depth_m=np.minimum(arrays["depth_m"], FIT_DEPTH_M))
+    got_fitted, expected = job.compute(fitted), _numpy_chain(fitted, vehicle)
     kernel_fitted = _kernel_call(fitted, job)
     threads = numba.get_num_threads()
 
@@ -177,13 +178,9 @@ def kernel_throughput() -> Section:
                          lambda: _numpy_chain(arrays, vehicle), kernel_fitted,
                          on_one_thread(kernel_fitted)] + class_calls)
 
-    mismatches = []
-    # The NumPy chain has the seed's equations only (no deep-snow bound, no belly model):
-    # a pixel where they differ is a mismatch, and a product it lacks is not compared.
-    for key, values in got.items():
-        if key in expected and not np.array_equal(values, expected[key],
-                                                  equal_nan=values.dtype.kind == "f"):
-            mismatches.append(output_name(*key))
+    mismatches = [output_name(*key) for key, values in got_fitted.items()
+                  if key in expected and not np.array_equal(values, expected[key],
+                                                            equal_nan=values.dtype.kind == "f")]
     rate, rate_1, rate_job, rate_np, rate_fit, rate_fit_1 = (
         pixels / t / 1e6 for t in (seconds, seconds_1, seconds_job, seconds_np, seconds_fit,
                                    seconds_fit_1))
@@ -249,8 +246,10 @@ def kernel_throughput() -> Section:
         f"also allocates its outputs ({output_mb:.0f} MB here) and computes the speed gain on "
         "every call; until December 2026 this figure timed it instead.",
         "",
-        "Agreement: " + ("every product of both chain scenarios is bit-identical between "
-                         "`Job.compute` and the NumPy implementation." if not mismatches else
+        "Agreement, on the scene cut to 64 cm (the NumPy chain has the seed's equations "
+        "only, no deep-snow bound, no belly): " + (
+            "every product of both chain scenarios is bit-identical between `Job.compute` "
+            "and the NumPy implementation." if not mismatches else
                          "products that differ: " + ", ".join(mismatches) + "."),
         "",
         f"On one thread a map pixel (both scenarios) costs {seconds_1 * 1e9 / pixels:.1f} ns. "
