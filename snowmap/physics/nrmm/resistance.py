@@ -304,9 +304,12 @@ def compaction_work_fraction_wong(pressure_kpa, strength_kpa):
     """
     # Beyond P_c/P_w = 700, (1 + P_c/P_w) exp(-P_c/P_w) < 1e-301: the bracket is 1 to double
     # precision, and inf * 0 (a strength that underflows) is not NaN.
-    if strength_kpa <= 0.0 or pressure_kpa / strength_kpa > 700.0:
-        return 1.0
-    return 1.0 - (1.0 + pressure_kpa / strength_kpa) * elementary.exp(-pressure_kpa / strength_kpa)
+    # -P_c/P_w as sinkage_wong writes it and its exponential taken before the test, so
+    # that a caller of both divides once and takes one exponential (LLVM would simplify
+    # an exponential behind the test into another one); 1 - (-P_c/P_w) is 1 + P_c/P_w.
+    exponent = -pressure_kpa / strength_kpa
+    bracket = 1.0 - (1.0 - exponent) * elementary.exp(exponent)
+    return bracket if strength_kpa > 0.0 and exponent >= -700.0 else 1.0
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

@@ -67,6 +67,16 @@ def _flag(value, index):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def _flag_ratio(numerator, denominator, index):
+    # _flag of numerator / denominator (> 0) by products, not a division per pixel: with a
+    # ratio's bounds 0 and 1 the products are exact, and a rounded quotient is on the same
+    # side of 0 and 1 as the exact one.
+    if numerator < _LOW[index] * denominator or numerator > _HIGH[index] * denominator:
+        return 1 << index
+    return 0
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def out_of_range_mask(depth_m, density_kg_m3, width_m, pressure_kpa, axles,
                       ground_clearance_m):
     """Bitmask of the inputs outside the fitted ranges of the sinkage and MR models.
@@ -97,7 +107,7 @@ def out_of_range_mask(depth_m, density_kg_m3, width_m, pressure_kpa, axles,
     mask = (_flag(depth_m, _SINKAGE_DEPTH) | _flag(density_kg_m3, _SINKAGE_DENSITY)
             | _flag(width_m, _SINKAGE_WIDTH) | _flag(pressure_kpa, _SINKAGE_PRESSURE)
             | _flag(depth_m, _MR_DEPTH) | _flag(density_kg_m3, _MR_DENSITY)
-            | _flag(width_m, _MR_WIDTH) | _flag(depth_m / ground_clearance_m, _MR_CLEARANCE)
+            | _flag(width_m, _MR_WIDTH) | _flag_ratio(depth_m, ground_clearance_m, _MR_CLEARANCE)
             | _flag(axles, _MR_AXLES))
     return mask
 
