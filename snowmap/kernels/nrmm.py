@@ -39,7 +39,7 @@ from snowmap.codes import (
     SURFACE_UNDISTURBED,
 )
 from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
-from snowmap.physics.nrmm.model import NrmmBase, nrmm_base, nrmm_with_chains
+from snowmap.physics.nrmm.model import NrmmBase, base_inputs_valid, nrmm_base, nrmm_base_of_valid, nrmm_with_chains
 from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 
@@ -251,13 +251,14 @@ def _fast_pass_for(model, sinkage_code):
         for j in range(depth_m.size):
             d, rho, s = depth_m[j], density_kg_m3[j], slope_rad[j]
             surf[j] = default_surface if surface[j] < 0 else surface[j]
-            b = nrmm_base(d, rho, s, surf[j],
-                          default_substrate if substrate[j] < 0 else substrate[j], model,
-                          vehicle, sinkage_code)
-            # A nodata pixel is computed too (to an invalid result) and marked: a loop
-            # with no way out of it vectorises.
+            sub = default_substrate if substrate[j] < 0 else substrate[j]
+            # Every pixel is computed (an invalid one to fields the status makes unread) and
+            # marked: a loop with no way out of it vectorises.
+            b = nrmm_base_of_valid(d, rho, s, surf[j], sub, model, vehicle, sinkage_code)
             status[j] = (_PIXEL_NODATA if is_nodata(d, rho, s)
-                         else _PIXEL_OK if b.valid else _PIXEL_INVALID)
+                         else _PIXEL_OK if base_inputs_valid(d, rho, s, surf[j], sub, model,
+                                                             sinkage_code)
+                         else _PIXEL_INVALID)
             sinkage[j] = b.sinkage_m
             max_sinkage[j] = b.max_sinkage_m
             snow_mr[j] = b.snow_resistance_n

@@ -420,11 +420,30 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
     -------
     NrmmBase
     """
-    if not (inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model)
-            # the user's two codes and the map kernels' two (codes.SINKAGE_*)
-            and SINKAGE_BOUNDED <= sinkage <= SINKAGE_BOUNDED_CLEAR):
+    if not base_inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model,
+                             sinkage):
         nan = math.nan
         return NrmmBase(False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, False, 0)
+    return nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model,
+                              vehicle, sinkage)
+
+
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def base_inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model, sinkage):
+    """Whether :func:`nrmm_base` maps these inputs: :func:`inputs_valid` and a known
+    sinkage code (the user's two and the map kernels' two, ``codes.SINKAGE_*``)."""
+    return (inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model)
+            and SINKAGE_BOUNDED <= sinkage <= SINKAGE_BOUNDED_CLEAR)
+
+
+# Apart from nrmm_base for the map kernels' fast passes, which mark invalid input from
+# base_inputs_valid themselves: the NaN of every field of an invalid pixel, a select per
+# field in a vectorised loop, was 2 of an AVX2 pixel's 18 ns there (measured).
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle,
+                       sinkage):
+    """:func:`nrmm_base` of inputs that :func:`base_inputs_valid` accepts; of others, whatever
+    the arithmetic gives (not NaN, nor ``valid`` False)."""
     weight = vehicle.weight_n
     width = vehicle.width_m
     wheeled = vehicle.kind == KIND_WHEELED
