@@ -235,7 +235,8 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
 def _fast_pass_for(model, sinkage_code):
     """A vectorised base pass of a row for one model: nrmm_base with an internal sinkage
     code (``codes.SINKAGE_FITTED`` or ``SINKAGE_BOUNDED_CLEAR``, the belly clear), compiled
-    with the model and the sinkage code as constants.
+    with the model and the sinkage code as constants: its part for valid input
+    (``nrmm_base_of_valid``), the pixel status from ``base_inputs_valid``.
 
     With them fixed, LLVM drops the other model's code (the legacy model's pow and acos
     calls would keep the updated model's loop from vectorising) and, once it has inlined

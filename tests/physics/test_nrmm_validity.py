@@ -42,6 +42,19 @@ def test_each_violation_sets_its_bit():
     assert mask == BITS["mr_clearance"]
 
 
+def test_the_clearance_bit_is_that_of_the_quotient_at_its_edges():
+    # The mask compares the depth with the clearance instead of dividing (one division per
+    # map pixel fewer): it must flag exactly what depth / clearance outside [0, 1] flags,
+    # also one ulp either side of the edge.
+    for clearance in (0.35, 0.5, 1.0 / 3.0, 0.2917, 1e-3):
+        for depth in (clearance, np.nextafter(clearance, 0.0), np.nextafter(clearance, 1.0),
+                      0.0, 0.5 * clearance, 2.0 * clearance):
+            ratio = depth / clearance
+            flagged = bool(out_of_range_mask(depth, 250.0, 0.36, 250.0, 3.0, clearance)
+                           & BITS["mr_clearance"])
+            assert flagged == (ratio < 0.0 or ratio > 1.0), (depth, clearance)
+
+
 def test_one_axle_is_outside_the_mr_fit():
     # N_a = 1 (a one-axle wheeled vehicle, or any tracked one: snowmap's N_a for tracks) is
     # outside the 2-5 axles of the MR data ([1] Sec. 3.2), so it is flagged.

@@ -438,7 +438,8 @@ def base_inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, mod
 
 # Apart from nrmm_base for the map kernels' fast passes, which mark invalid input from
 # base_inputs_valid themselves: the NaN of every field of an invalid pixel, a select per
-# field in a vectorised loop, was 2 of an AVX2 pixel's 18 ns there (measured).
+# field in their vectorised loop, was about 1.3 ns of the fast pass's 18 a pixel on AVX2
+# and of its 12 on AVX-512 (measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle,
                        sinkage):
