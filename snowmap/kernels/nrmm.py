@@ -41,9 +41,11 @@ from snowmap.codes import (
 from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
 from snowmap.physics.nrmm.model import (
     NrmmBase,
+    base_inputs_valid,
     belly_table,
     gear_sinkage_called,
     nrmm_base,
+    nrmm_base_of_valid,
     nrmm_with_chains,
     snow_resistance_updated,
     unread_belly_table,
@@ -253,7 +255,8 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
 def _fast_pass_for(model):
     """A vectorised base pass of a row for one model: nrmm_base with the internal sinkage
     code ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the belly clear), compiled with
-    the model and the code as constants.
+    the model and the code as constants: its part for valid input (``nrmm_base_of_valid``),
+    the pixel status from ``base_inputs_valid``.
 
     With them fixed, LLVM drops the other model's code (the legacy model's pow and acos
     calls would keep the updated model's loop from vectorising) and, once it has inlined
@@ -271,15 +274,17 @@ def _fast_pass_for(model):
         for j in range(depth_m.size):
             d, rho, s = depth_m[j], density_kg_m3[j], slope_rad[j]
             surf[j] = default_surface if surface[j] < 0 else surface[j]
-            # The belly table is not read with these codes; passed, so that the solver's
-            # function compiles once for every pass (a second typing of it cost ~4 s).
-            b = nrmm_base(d, rho, s, surf[j],
-                          default_substrate if substrate[j] < 0 else substrate[j], model,
-                          vehicle, sinkage_code, table)
-            # A nodata pixel is computed too (to an invalid result) and marked: a loop
-            # with no way out of it vectorises.
+            sub = default_substrate if substrate[j] < 0 else substrate[j]
+            # Every pixel is computed (an invalid one to fields the status makes unread) and
+            # marked: a loop with no way out of it vectorises. The belly table is not read
+            # with this code; passed, so that the solver's function compiles once for every
+            # pass (a second typing of it cost ~4 s).
+            b = nrmm_base_of_valid(d, rho, s, surf[j], sub, model, vehicle, sinkage_code,
+                                   table)
             status[j] = (_PIXEL_NODATA if is_nodata(d, rho, s)
-                         else _PIXEL_OK if b.valid else _PIXEL_INVALID)
+                         else _PIXEL_OK if base_inputs_valid(d, rho, s, surf[j], sub, model,
+                                                             sinkage_code)
+                         else _PIXEL_INVALID)
             sinkage[j] = b.sinkage_m
             max_sinkage[j] = b.max_sinkage_m
             snow_mr[j] = b.snow_resistance_n
