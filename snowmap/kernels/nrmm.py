@@ -19,8 +19,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit, types
-from numba.extending import overload
+from numba import njit
 
 from snowmap.catalogue import BELLY_DRAG, DRAWBAR, NOGO, REASON_NRMM, RESISTANCE, SINKAGE, SPEED, VALID_RANGE
 from snowmap.codes import (
@@ -240,14 +239,14 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
                            flags_kept)
         if sinkage == SINKAGE_BOUNDED:
             _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept)
-        _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                          model, vehicle, floats_kept, flags_kept, sinkage, table)
+        _belly_pass_updated(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                            vehicle, floats_kept, flags_kept, np.int64(sinkage), table)
     elif model == MODEL_LEGACY:
         _fast_pass_legacy(depth_m, density_kg_m3, slope_rad, surface, substrate,
                           default_surface, default_substrate, vehicle, table, floats_kept,
                           flags_kept)
-        _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                          model, vehicle, floats_kept, flags_kept, sinkage, table)
+        _belly_pass_legacy(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
+                           vehicle, floats_kept, flags_kept, np.int64(sinkage), table)
     else:
         _unknown_code_pass(depth_m, density_kg_m3, slope_rad, flags_kept)
 
@@ -329,7 +328,9 @@ def _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept):
             snow_mr[j] = snow_resistance_updated(density_kg_m3[j], z_work, pressure, vehicle)
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+# Inlined where the model is a constant (_belly_pass_for): an inlined function is typed in
+# its caller, no cache entry of its own.
+@njit(nogil=True, error_model='numpy', inline='always')
 def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
                 vehicle, floats_kept, flags_kept, sinkage, table):
     """Last: nrmm_base with the user's ``sinkage`` and the vehicle's belly ``table`` where
@@ -357,57 +358,21 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
         flags_kept[1, j] = b.out_of_range
 
 
-# _belly_pass to inline where the model is a constant (an inlined function is typed in its
-# caller: no cache entry of its own).
-_belly_pass_inlined = njit(nogil=True, error_model="numpy", inline="always")(
-    getattr(_belly_pass, "py_func", _belly_pass))  # a plain function under NUMBA_DISABLE_JIT
-
-
 def _belly_pass_for(model):
     """:func:`_belly_pass` of one model, compiled with the model as a constant: numba then
     types only that model's physics (an updated-model map compiles no legacy motion
-    resistance, a legacy map no updated one; about 1 s CPU, measured)."""
+    resistance, a legacy map no updated one; about 1 s CPU, measured). The map kernels and
+    the Monte Carlo kernel call the same two, with the sinkage code a plain int64."""
     @njit(cache=True, nogil=True, error_model='numpy')
     def belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
                    floats_kept, flags_kept, sinkage, table):
-        _belly_pass_inlined(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            model, vehicle, floats_kept, flags_kept, sinkage, table)
+        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
+                    vehicle, floats_kept, flags_kept, sinkage, table)
     return belly_pass
 
 
 _belly_pass_updated = _belly_pass_for(MODEL_UPDATED)
 _belly_pass_legacy = _belly_pass_for(MODEL_LEGACY)
-
-
-def _model_belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                      vehicle, floats_kept, flags_kept, sinkage, table):
-    """:func:`_belly_pass`; in compiled code :func:`_belly_pass_updated` or
-    :func:`_belly_pass_legacy` where ``model`` is a constant (a map kernel of
-    :func:`map_kernel`), the one pass for both models where it is not (the Monte Carlo
-    kernel), which compiles once instead of twice."""
-    _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                vehicle, floats_kept, flags_kept, sinkage, table)
-
-
-@overload(_model_belly_pass, prefer_literal=True, inline='always',
-          jit_options={"error_model": "numpy"})
-def _model_belly_pass_typed(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                            model, vehicle, floats_kept, flags_kept, sinkage, table):
-    if isinstance(model, types.IntegerLiteral) and model.literal_value in (MODEL_UPDATED,
-                                                                           MODEL_LEGACY):
-        one = _belly_pass_updated if model.literal_value == MODEL_UPDATED else _belly_pass_legacy
-
-        def of_the_model(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
-                         model, vehicle, floats_kept, flags_kept, sinkage, table):
-            one(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, vehicle,
-                floats_kept, flags_kept, sinkage, table)
-        return of_the_model
-
-    def of_either(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                  vehicle, floats_kept, flags_kept, sinkage, table):
-        _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate, model,
-                    vehicle, floats_kept, flags_kept, sinkage, table)
-    return of_either
 
 
 @njit(cache=True, nogil=True)
