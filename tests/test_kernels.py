@@ -154,12 +154,11 @@ WIDE_PACKED_DOUBLE = re.compile(r"\bv(?:mul|add|sub)pd\s+%[yz]mm")
 
 @pytest.mark.skipif(not llvm.get_host_cpu_features().get("avx", False),
                     reason="the host has no 256-bit vector registers")
-# Not _bounded_pass (the deep-snow pass): its gathers from the bounded sinkage's tables keep
-# LLVM's loop vectoriser from proving the loop's memory accesses independent ("cannot
-# identify array bounds"), so it runs scalar, at ~100 ns a pixel (it never vectorised: until
-# the tables it called the belly solver, and this test, then reading the whole listing,
-# found only the solver's own vectorised 16-node loop linked beside it: now it reads the
-# pass's own assembly, tests/asm.py).
+# Not _deep_snow_pass: its call of the gear's sinkage (whose pressure-bulb table reads LLVM
+# does not inline) keeps it scalar (it never vectorised: until the tables it called the
+# belly solver, and this test, then reading the whole listing, found only the solver's own
+# vectorised 16-node loop linked beside it: now it reads the pass's own assembly,
+# tests/asm.py).
 @pytest.mark.parametrize("name", ["_fast_pass_updated", "_scenario_pass"])
 def test_the_nrmm_passes_compile_to_vector_code(name):
     # A fresh copy of the pass, compiled as run_nrmm_block compiles the kernel. A libm call,
@@ -171,7 +170,7 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
     if name != "_scenario_pass":
         args = (np.ones(n), np.full(n, 200.0), np.zeros(n), np.full(n, -1, CODES),
                 np.full(n, -1, CODES), SURFACE_UNDISTURBED, SUBSTRATE_SOIL, vehicle,
-                unread_belly_table(MODEL_UPDATED, SINKAGE_BOUNDED)) + kept
+                unread_belly_table(vehicle, MODEL_UPDATED, SINKAGE_BOUNDED)) + kept
     else:
         args = (1, vehicle) + kept + (
             np.zeros((1, len(kernels.FLOAT_PRODUCTS), 1, n), np.float32),

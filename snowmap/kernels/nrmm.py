@@ -112,11 +112,14 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     gear cannot reach it) reads none and builds none.
     """
     kernel = map_kernel(model, sinkage)
-    table = (belly_table(vehicle, model, sinkage)
-             if np.any(depth_m > vehicle.ground_clearance_m) else unread_belly_table(model, sinkage))
+    unread = unread_belly_table(vehicle, model, sinkage)
     args = (depth_m, density_kg_m3, slope_rad, surface, substrate, np.int64(default_surface),
-            np.int64(default_substrate), chains, vehicle, table, floats, codes)
+            np.int64(default_substrate), chains, vehicle, unread, floats, codes)
+    # Compiled before the table is built: the build calls the kernel's solver, which the
+    # kernel's compile should be the one to compile (under the forced vector width).
     compile_vectorised(kernel, args + (0, 1))
+    if np.any(depth_m > vehicle.ground_clearance_m):  # else no gear reaches its clearance
+        args = args[:9] + (belly_table(vehicle, model, sinkage),) + args[10:]
     run_rows(kernel, depth_m.shape[0], *args)
 
 
@@ -225,9 +228,9 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     the fast pass, nrmm_base with ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the
     belly clear), vectorised, over the whole row; for the bounded updated model the pass
     of :func:`_deep_snow_pass` over the undisturbed snow deeper than the fitted 64 cm,
-    scalar (its table reads keep LLVM from vectorising it); then :func:`_belly_pass`,
+    scalar (a call with table reads in it); then :func:`_belly_pass`,
     scalar, where the gear sinks deeper than its ground clearance. Their results are
-    nrmm_base's with ``sinkage`` to the last bit (tests/physics/test_nrmm_deep.py). An
+    nrmm_base's with ``sinkage`` and ``table`` to the last bit (tests/test_kernels.py). An
     unknown model or sinkage code makes every pixel that is not nodata invalid input.
     """
     if not (sinkage == SINKAGE_BOUNDED or sinkage == SINKAGE_UNBOUNDED
@@ -310,10 +313,11 @@ def _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept):
     fitted 64 cm, the belly-clear sinkage (SINKAGE_BOUNDED_CLEAR) overwrites the fast pass's
     three fields that the bound changes: the sinkage, its asymptote and the snow motion
     resistance (the rest of nrmm_base does not depend on the sinkage while the belly is
-    clear; tests/physics/test_nrmm_deep.py checks the whole base against nrmm_base).
+    clear; tests/test_kernels.py checks every product against the point model).
 
-    Scalar: the pressure bulb's table reads keep LLVM from vectorising the loop. The belly
-    stays clear here: :func:`_belly_pass` recomputes the pixels where it is not.
+    Scalar: the gear's sinkage is a call, whose pressure-bulb table reads LLVM does not
+    inline (inlined, the loop vectorised, but a map's first compile doubled: measured). The
+    belly stays clear here: :func:`_belly_pass` recomputes the pixels where it is not.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
     sinkage, max_sinkage = floats_kept[_SINKAGE_ROW], floats_kept[_MAX_SINKAGE_ROW]

@@ -43,7 +43,7 @@ log = logging.getLogger("snowmap")
 
 VALID_NODATA = 255
 REASON_LABELS = {REASON_TRACTION: "NOGO: traction (pull < resistance)",
-                 REASON_BELLY: "NOGO: belly (rut > clearance)",
+                 REASON_BELLY: "NOGO: belly (on the snow)",
                  REASON_TORQUE: "NOGO: torque (motors too weak)"}
 HATCH = "//"
 # The hatched mask is decimated to at most this many cells a side, about a panel's width

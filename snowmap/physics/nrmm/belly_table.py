@@ -2,10 +2,10 @@
 
 Where a vehicle's gear sinks deeper than its ground clearance, :func:`.model.belly_equilibrium`
 solves for the share f = W_b / W of the weight that the belly carries, by a root search of
-about nine evaluations of the deep-snow sinkage of the gear and of the belly: about 1 us
-per pixel, 5-50x a pixel whose belly is clear. f depends on the snow only through its depth
-h and density rho_0 (slope, substrate and chains act after it), so a map can read it off a
-table of the vehicle's own solution, solved once per node by the same root search.
+about 7 steps (9 evaluations of the deep-snow sinkage of the gear and of the belly): about
+0.8 us per pixel, 5-40x a pixel whose belly is clear. f depends on the snow only through
+its depth h and density rho_0 (slope, substrate and chains act after it), so a map can read
+it off a table of the vehicle's own solution, solved once per node by the same root search.
 
 What is tabulated is the ratio r = f / (z_0 - c) of the share to the gap between the gear's
 sinkage under the whole weight, z_0, and the clearance c: the caller knows z_0 exactly
@@ -17,21 +17,25 @@ extrapolation along the depth axis, so that cells next to the touch line read to
 The table (:class:`BellyTable`, built by :func:`.model.belly_table`):
 
 * Nodes uniform in u = h / (h + 1 m) (:data:`DEPTH_NODES`, from h = 0 to the deepest valid
-  snow, 50 m: steps of about 1 % of h where bellies drag, 0.5-5 m) and in rho_0
+  snow, 50 m: steps of 1.5-3 % of h where bellies drag, 0.5-5 m) and in rho_0
   (:data:`DENSITY_NODES`, 20-916 kg/m^3 in steps of 7 kg/m^3), read by bicubic Lagrange
   interpolation (:mod:`snowmap.physics.interpolation`).
 * A cell is read only where the interpolation is known good: its 4 x 4 nodes all have r
-  (none high-centred, f = 1, the other kink of f), none of them across the fitted depth of
-  64 cm (where the sinkage's slope with depth drops), and the f it gives agrees within
-  :data:`TOLERANCE` with the root search at the cell's centre (where the error of a cubic
-  between its nodes peaks; if the belly touches there). Elsewhere (the legacy model too, whose
-  tracked sinkage steps with pressure) the pixel is solved as before.
+  (none high-centred, f = 1, the other kink of f), none of them across a kink of the
+  sinkages (the fitted depth of 64 cm for the bounded sinkage, where its slope with depth
+  drops; the densities at which Eq. 9 compacts nothing under the gear's or the belly's
+  width), and the f it gives agrees within :data:`TOLERANCE` with the root search at the
+  cell's centre (where the error of a cubic between its nodes peaks) or, in cells that use
+  continued nodes, at 25 points over the cell, its edges and corners included; where the
+  belly touches there. Elsewhere (the legacy model too, whose tracked sinkage steps with
+  pressure) the pixel is solved as before.
 
-What it changes: f within :data:`TOLERANCE` (1e-5) of the root search, whose own
+What it changes: f within about :data:`TOLERANCE` (1e-5) of the root search, whose own
 tolerance (1e-7 m on the sinkages) leaves f uncertain by up to about 1e-5 where the
-sinkages change slowly with f; the sinkage, the resistances and the speed then follow from
-that f by the same equations. For a 200 kN vehicle 1e-5 of the weight is 2 N of drawbar.
-Fitted on nothing: the table is the model's own solution at its nodes.
+sinkages change slowly with f (measured between the checked points: tests/physics/
+test_belly_table.py); the sinkage, the resistances and the speed then follow from that f by
+the same equations. For a 200 kN vehicle 1e-5 of the weight is 2 N of drawbar. Fitted on
+nothing: the table is the model's own solution at its nodes.
 """
 
 from __future__ import annotations
@@ -61,12 +65,14 @@ class BellyTable(NamedTuple):
                [1/m], NaN where there is none
     readable   uint8 (DEPTH_NODES, DENSITY_NODES): 1 where the cell from node (i, j) to
                (i + 1, j + 1) is read off the table, 0 where it is solved
+    vehicle    the VehicleParams it was built for
     model      ``codes.MODEL_*`` it was built for (the legacy model's table reads nothing)
     sinkage    ``codes.SINKAGE_*`` it was built for
     """
 
     ratio: np.ndarray
     readable: np.ndarray
+    vehicle: tuple
     model: int
     sinkage: int
 
@@ -96,7 +102,7 @@ def interpolated_ratio(ratio, i, j, t, s):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, sinkage, table):
+def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, vehicle, sinkage, table):
     """The belly's share f of the weight read off a vehicle's table, or NaN where it is not.
 
     Parameters
@@ -108,9 +114,9 @@ def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, sinkage, tabl
     gap_m : float
         z_0 - c [m], > 0: how far the gear's sinkage under the whole weight passes the
         ground clearance.
-    model, sinkage : int
-        ``codes.MODEL_*`` and ``codes.SINKAGE_*`` of the caller: a table built for others
-        reads nothing.
+    model, vehicle, sinkage
+        ``codes.MODEL_*``, VehicleParams and ``codes.SINKAGE_*`` of the caller: a table
+        built for others reads nothing.
     table : BellyTable
 
     Returns
@@ -120,7 +126,8 @@ def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, sinkage, tabl
         root search, or NaN where the cell is not readable or f reaches 1 (the caller
         solves).
     """
-    if not (model == MODEL_UPDATED and table.model == model and table.sinkage == sinkage):
+    if not (model == MODEL_UPDATED and table.model == model and table.sinkage == sinkage
+            and table.vehicle == vehicle):
         return np.nan
     p = depth_m / (depth_m + DEPTH_SCALE_M) * (1.0 / _DEPTH_STEP)
     q = (density_kg_m3 - DENSITY_FIRST_KG_M3) * (1.0 / DENSITY_STEP_KG_M3)

@@ -345,12 +345,12 @@ def _belly_sinkage_called(depth_m, density_kg_m3, pressure_kpa, belly_width_m,
 
 BELLY_ITERATIONS = 60      # regula falsi (Anderson-Bjorck) steps at most; 4-6 are typical
 BELLY_TOLERANCE_M = 1e-7   # the gear's and the belly's sinkages agree to 0.1 micrometre
-BELLY_TABLE_CONTINUED = 8  # nodes below the first touch that a belly table continues r to
+BELLY_TABLE_CONTINUED = 4  # nodes below the first touch that a belly table continues r to
 
 
 # Not inlined by numba: inlined, it made the kernels' first compile 207 s instead of 89 s
-# (measured). In the map kernels' fast passes (sinkage code SINKAGE_FITTED or
-# SINKAGE_BOUNDED_CLEAR) it returns at its first step.
+# (measured). The map kernels' passes with the belly clear (sinkage codes SINKAGE_FITTED,
+# SINKAGE_BOUNDED_CLEAR) take only its first step, the gear's sinkage (nrmm_base_of_valid).
 @njit(cache=True, nogil=True, error_model='numpy')
 def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_table=None):
     """How the weight splits between running gear and belly, and where both come to rest.
@@ -383,14 +383,12 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
     clearance = vehicle.ground_clearance_m
     z0, zw0, zwork0, p0 = gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
                                                sinkage)
-    # SINKAGE_FITTED and _BOUNDED_CLEAR take the belly as clear: the map kernels' fast
-    # passes, which recompute the pixels where z0 > c with the user's sinkage.
-    if sinkage == SINKAGE_FITTED or sinkage == SINKAGE_BOUNDED_CLEAR or not z0 > clearance:
+    if not z0 > clearance:
         return 0.0, z0, zw0, zwork0, p0, 0.0, 0.0
     f = math.nan
     if belly_table is not None:
-        f = tabulated_belly_fraction(depth_m, density_kg_m3, z0 - clearance, model, sinkage,
-                                     belly_table)
+        f = tabulated_belly_fraction(depth_m, density_kg_m3, z0 - clearance, model, vehicle,
+                                     sinkage, belly_table)
     if not f == f:  # not tabulated here
         f = _belly_root(depth_m, density_kg_m3, model, vehicle, sinkage, z0 - clearance)
     z, z_w, z_work, pressure = gear_sinkage_called(depth_m, density_kg_m3, 1.0 - f, model,
@@ -466,7 +464,7 @@ def _solved_nodes(vehicle, sinkage, depths, densities):
     called through their compiled entry points: numba's dispatch types the vehicle record
     anew at every call, 4.5 us of the 5.4 a call took.
     """
-    unread = unread_belly_table(MODEL_UPDATED, sinkage)
+    unread = unread_belly_table(vehicle, MODEL_UPDATED, sinkage)
     gear = _entry_point(gear_sinkage_called, 1.0, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage)
     solve = _entry_point(belly_equilibrium, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage, unread)
     clearance = vehicle.ground_clearance_m
@@ -491,10 +489,15 @@ def _entry_point(dispatcher, *args):
 
 
 def _interpolated_ratios(ratio, cells_i, cells_j, t, s):
-    """:func:`.belly_table.interpolated_ratio` at offsets (t, s) in many cells (numpy)."""
+    """:func:`.belly_table.interpolated_ratio` at offsets (t, s) in many cells (numpy, the
+    same operations in the same order: the same numbers)."""
     a, b = cubic_weights.py_func(t), cubic_weights.py_func(s)
-    return sum(a[k] * b[m] * ratio[cells_i - 1 + k, cells_j - 1 + m]
-               for k in range(4) for m in range(4))
+    total = 0.0
+    for k in range(4):
+        row = cells_i - 1 + k
+        total = total + a[k] * (b[0] * ratio[row, cells_j - 1] + b[1] * ratio[row, cells_j]
+                                + b[2] * ratio[row, cells_j + 1] + b[3] * ratio[row, cells_j + 2])
+    return total
 
 
 def _build_belly_table(vehicle, sinkage):
@@ -512,7 +515,8 @@ def _build_belly_table(vehicle, sinkage):
     # r continued below the first touch (the gap grows with depth) by the quadratic of the
     # three nodes above it, BELLY_TABLE_CONTINUED nodes deep: a stencil reaches two nodes
     # past a touching pixel in depth, more across the touch line (which runs deeper with
-    # the density, about a node in depth per node in density).
+    # the density); continued 8 deep, the quadratic erred by 6.6e-5 between the checked
+    # points of the M1's cells (measured), 4 deep by 8.5e-6.
     for j in range(DENSITY_NODES):
         below = 0  # clear nodes met since the last touching one
         for i in range(DEPTH_NODES - 4, -1, -1):
@@ -528,20 +532,23 @@ def _build_belly_table(vehicle, sinkage):
     candidate = np.zeros(ratio.shape, bool)
     candidate[1:-2, 1:-2] = np.lib.stride_tricks.sliding_window_view(
         np.isfinite(ratio), (4, 4)).all(axis=(2, 3))
-    candidate[1:-2][(depths[:-3] < FIT_DEPTH_M) & (FIT_DEPTH_M < depths[3:])] = False
+    if sinkage == SINKAGE_BOUNDED:
+        candidate[1:-2][(depths[:-3] < FIT_DEPTH_M) & (FIT_DEPTH_M < depths[3:])] = False
     densities = node_density(np.arange(DENSITY_NODES, dtype=float))
     for width in (vehicle.width_m, vehicle.belly_width_m):
         kink = FINAL_DENSITY_UPDATED_KG_M3 * (1.0 + SIZE_CONSTANT_M / width)
         candidate[:, 1:-2][:, (densities[:-3] < kink) & (kink < densities[3:])] = False
     cells_i, cells_j = np.nonzero(candidate)
     # Checked at the centre, where a cubic's error between its nodes peaks; where r is
-    # continued (a stencil with a clear node) also at the midpoints of the four edges.
+    # continued (a stencil with a clear node: the extrapolation errs most at the corners)
+    # at 25 points over the cell, its edges and corners included.
     continued = np.zeros(ratio.shape, bool)
     continued[1:-2, 1:-2] = np.lib.stride_tricks.sliding_window_view(
         clear, (4, 4)).any(axis=(2, 3))
     good = np.ones(cells_i.size, bool)
-    for t, s in ((0.5, 0.5), (0.5, 0.0), (0.5, 1.0), (0.0, 0.5), (1.0, 0.5)):
-        at = (slice(None) if t == s else continued[cells_i, cells_j])
+    quarters = (0.0, 0.25, 0.5, 0.75, 1.0)
+    for t, s in [(t, s) for t in quarters for s in quarters]:
+        at = (slice(None) if t == s == 0.5 else continued[cells_i, cells_j])
         f_exact, gap_exact = _solved_nodes(vehicle, sinkage, node_depth(cells_i[at] + t),
                                            node_density(cells_j[at] + s))
         read = _interpolated_ratios(ratio, cells_i[at], cells_j[at], t, s)
@@ -555,19 +562,22 @@ def _build_belly_table(vehicle, sinkage):
 @functools.lru_cache(maxsize=64)
 def belly_table(vehicle, model, sinkage) -> BellyTable:
     """The belly share table of ``vehicle`` (:mod:`.belly_table`) for a model and sinkage
-    code, built once per process (about 0.1 s): the map kernels and ``snowmap point``
-    read the same one, so their numbers agree to the bit. The legacy model's (whose
-    tracked sinkage steps with pressure) and an unknown code's read nothing."""
+    code, built once per process (0.1-0.3 s): the map kernels and ``snowmap point`` read
+    the same one, so their numbers agree to the bit. The legacy model's (whose tracked
+    sinkage steps with pressure) and an unknown code's read nothing."""
     if model == MODEL_UPDATED and sinkage in (SINKAGE_BOUNDED, SINKAGE_UNBOUNDED):
-        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), int(model), int(sinkage))
-    return unread_belly_table(model, sinkage)
+        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), vehicle, int(model),
+                          int(sinkage))
+    return unread_belly_table(vehicle, model, sinkage)
 
 
-@functools.lru_cache(maxsize=8)
-def unread_belly_table(model, sinkage) -> BellyTable:
-    """A :class:`.belly_table.BellyTable` with no readable cell: every belly is solved."""
+@functools.lru_cache(maxsize=64)
+def unread_belly_table(vehicle, model, sinkage) -> BellyTable:
+    """A :class:`.belly_table.BellyTable` with no readable cell (every belly is solved), of
+    the same numba type as a built one: the same compiled functions read it."""
     return BellyTable(np.full((DEPTH_NODES, DENSITY_NODES), np.nan),
-                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), int(model), int(sinkage))
+                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), vehicle, int(model),
+                      int(sinkage))
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
