@@ -49,6 +49,7 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
+from snowmap.io.cog import ASSEMBLED, assemble_cog, tiles_of
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -731,23 +732,29 @@ class OutputSet:
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
-        own = []  # overview files of this product alone
+        source = self._staging / f"{name}.vrt"
+        own = []  # files of this product alone
         try:
             if name in self._streamed:  # computed from the windows
                 dtype, band = self._band[name]
-                # GDAL copies an overview's whole dataset: a one-band VRT of each level
-                own = levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
-                                for k, path in enumerate(self._level_paths(dtype), 1)]
+                bands = [(path, band) for path in self._level_paths(dtype)]
             else:
-                own = levels = _write_overviews(staged, spec, self._overviews)
-            source = self._staging / f"{name}.vrt"
-            _source_vrt(staged, source, spec.categories, levels)
+                own = _write_overviews(staged, spec, self._overviews)
+                bands = [(path, 1) for path in own]
             options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
             if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
                 options["PREDICTOR"] = "FLOATING_POINT"
             # AUTO takes the source's overviews as they are; NONE where there are none.
-            options["OVERVIEWS"] = "AUTO" if levels else "NONE"
-            rasterio.shutil.copy(source, cog, driver="COG", **options)
+            options["OVERVIEWS"] = "AUTO" if bands else "NONE"
+            if self.compress in ASSEMBLED:
+                own += self._assemble(name, spec, [(staged, 1), *bands], cog, options)
+            else:
+                # GDAL copies an overview's whole dataset: a one-band VRT of each level
+                levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
+                          for k, (path, band) in enumerate(bands, 1)]
+                own += levels
+                _source_vrt(staged, source, spec.categories, levels)
+                rasterio.shutil.copy(source, cog, driver="COG", **options)
         finally:
             for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
@@ -756,6 +763,29 @@ class OutputSet:
         _step(f"converted {name}")
         self._verify(name, spec, cog)
         _fsync(cog)  # now, on this thread, while other products are compressed
+
+    def _assemble(self, name, spec, bands, cog, options) -> list[Path]:
+        """Write ``cog`` from the staged band and its overview bands (``(path, band)``
+        each, largest first) with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver
+        writes the header from a source without pixels, the tiles are encoded here; the
+        files it made."""
+        source = self._staging / f"{name}.vrt"
+        template = self._staging / f"{name}.template.tif"
+        empty = _source_vrt(bands[0][0], source, spec.categories, [], empty=True)
+        made = [template, *empty]
+        rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
+        with contextlib.ExitStack() as stack:
+            levels = []
+            for path, band in bands:
+                ds = stack.enter_context(rasterio.open(path))
+                fd = os.open(path, os.O_RDONLY)
+                stack.callback(os.close, fd)
+                levels.append(_level_tiles(ds, band, fd))
+            assemble_cog(template, cog, levels, self.compress)
+        sidecar = template.with_name(template.name + ".aux.xml")  # the category names
+        if sidecar.exists():
+            os.replace(sidecar, cog.with_name(cog.name + ".aux.xml"))
+        return made
 
     def _verify(self, name, spec, cog):
         """Check a finished COG: GDAL can report success on a full disk and leave a
@@ -950,13 +980,30 @@ def _band_vrt(path: Path, band: int, vrt: Path) -> Path:
     return vrt
 
 
-def _source_vrt(staged, vrt, categories, levels):
+def _source_vrt(staged, vrt, categories, levels, empty=False):
     """A VRT of ``staged`` with the overview files ``levels`` and, for a categorical band,
     GDAL category names; the COG copy carries both over (GTiff keeps the names in a
-    ``.aux.xml`` sidecar: TIFF has no tag for them)."""
+    ``.aux.xml`` sidecar: TIFF has no tag for them). ``empty``: without its pixels, and
+    with overviews of the COG's level sizes, as empty VRTs too; the VRTs it wrote."""
     rasterio.shutil.copy(staged, vrt, driver="VRT")
     tree = ET.parse(vrt)
-    band = tree.getroot().find("VRTRasterBand")
+    root = tree.getroot()
+    band = root.find("VRTRasterBand")
+    written = []
+    if empty:
+        for source in [e for e in band if e.tag.endswith("Source")]:
+            band.remove(source)
+        width, height = int(root.get("rasterXSize")), int(root.get("rasterYSize"))
+        for k, (w, h) in enumerate(_level_sizes(width, height, _overview_count(width, height)), 1):
+            level = vrt.with_name(f"{vrt.stem}.empty{k}.vrt")
+            dataset = ET.Element("VRTDataset", rasterXSize=str(w), rasterYSize=str(h))
+            level_band = ET.SubElement(dataset, "VRTRasterBand", dataType=band.get("dataType"),
+                                       band="1")
+            if band.find("NoDataValue") is not None:  # so that GDAL finds its tiles empty
+                ET.SubElement(level_band, "NoDataValue").text = band.find("NoDataValue").text
+            ET.ElementTree(dataset).write(level, encoding="utf-8")
+            written.append(level)
+        levels = written
     if categories is not None:
         names = ET.SubElement(band, "CategoryNames")
         for code in range(max(categories) + 1):
@@ -966,6 +1013,27 @@ def _source_vrt(staged, vrt, categories, levels):
         ET.SubElement(overview, "SourceFilename", relativeToVRT="1").text = level.name
         ET.SubElement(overview, "SourceBand").text = "1"
     tree.write(vrt, encoding="utf-8")
+    return written
+
+
+def _level_tiles(ds, band, fd):
+    """Tile (row, col) of band ``band`` of a staged GeoTIFF ``ds`` (open as ``fd`` too),
+    TILE x TILE px. A staged tile of that size, uncompressed, is read from the file as it
+    is (a TIFF stores the edge tiles whole too); others are read through GDAL."""
+    dtype = np.dtype(ds.dtypes[band - 1])
+    if "COMPRESSION" in ds.tags(ns="IMAGE_STRUCTURE") or ds.block_shapes[band - 1] != (TILE, TILE):
+        def read(col, row, width, height):
+            return ds.read(band, window=Window(col, row, width, height))
+        return tiles_of(read, ds.width, ds.height, TILE, dtype, 0)
+    size = TILE * TILE * dtype.itemsize
+
+    def raw(row, col):
+        offset = int(ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=band))
+        data = os.pread(fd, size, offset)
+        if len(data) != size:
+            raise OSError(f"{ds.name}: tile {row}, {col} is cut off")
+        return np.frombuffer(data, dtype.newbyteorder("<")).reshape(TILE, TILE)
+    return raw
 
 
 def _overview_count(width: int, height: int) -> int:

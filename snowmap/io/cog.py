@@ -1,0 +1,179 @@
+"""Cloud-Optimized GeoTIFFs assembled from tiles compressed here, in one pass.
+
+GDAL's COG driver decodes its source and encodes every tile itself, at ZSTD level 1 or
+above; this module encodes the tiles itself (the TIFF floating-point predictor in numba,
+ZSTD by :mod:`zstandard`, both without the GIL) and takes everything else from GDAL: the
+driver writes a *template* of the same COG from a source with no pixels (``SPARSE_OK``:
+every tile left out, so the file is its header alone: the structural metadata, every IFD
+and tag GDAL would write), and :func:`assemble_cog` copies that header, appends the tiles
+in GDAL's COG order (smallest overview first, each level's tiles row by row, each with
+GDAL's 4-byte size leader and its last 4 bytes repeated after it) and fills in the
+header's tile offsets and sizes. The tags, GeoTIFF keys, nodata, colour table and the
+layout GDAL reports (``LAYOUT=COG``) are GDAL's own.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numba
+import numpy as np
+import zstandard
+
+# The compressions encoded here (``--compress`` keys); the others go through GDAL's driver.
+ASSEMBLED = ("zstd", "none")
+# ZSTD levels: float bands after the predictor at zstd's fastest level above its default
+# ("--fast=1", -1): as small as level 1 on them (within 0.5 %) in 60 % of the time; a
+# level is the encoder's choice alone (every zstd decoder, libtiff's too, reads any
+# frame), which GDAL does not offer below 1. Integer codes compress 20x: level 1.
+ZSTD_LEVELS = {"f": -1, "i": 1, "u": 1}
+# Each file's tiles are encoded on ENCODERS threads, ENCODE_AHEAD tiles read at a time.
+ENCODERS = 2
+ENCODE_AHEAD = 8
+_compressors = threading.local()  # a zstandard compressor is not shared between threads
+
+_TILE_OFFSETS, _TILE_BYTE_COUNTS = 324, 325
+_LONG, _LONG8 = 4, 16
+
+
+def encode_tile(tile: np.ndarray, compress: str) -> bytes:
+    """One tile's bytes as libtiff stores them: ZSTD after the floating-point predictor
+    (TIFF predictor 3, along the rows) on float bands; ``none``: raw."""
+    tile = np.ascontiguousarray(tile, tile.dtype.newbyteorder("<"))  # GDAL writes "II"
+    if compress == "none":
+        return tile.tobytes()
+    kind = tile.dtype.kind
+    if kind == "f":
+        tile = float_predictor(tile)
+    compressors = getattr(_compressors, "by_kind", None)
+    if compressors is None:
+        compressors = _compressors.by_kind = {}
+    if kind not in compressors:
+        compressors[kind] = zstandard.ZstdCompressor(level=ZSTD_LEVELS[kind])
+    return compressors[kind].compress(tile)
+
+
+def float_predictor(tile: np.ndarray) -> np.ndarray:
+    """TIFF predictor 3 (Adobe Photoshop TIFF Technical Note 3) of a little-endian float
+    tile: each row's bytes regrouped by significance (every sample's most significant
+    byte first, then the next...), then each byte less the one before it (mod 256)."""
+    rows, width = tile.shape
+    out = np.empty((rows, width * tile.itemsize), np.uint8)
+    _float_predictor(tile.view(np.uint8).reshape(rows, width, tile.itemsize), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _float_predictor(values, out):
+    rows, width, size = values.shape
+    for row in range(rows):
+        previous = np.uint8(0)
+        for byte in range(size):
+            for col in range(width):
+                value = values[row, col, size - 1 - byte]
+                out[row, byte * width + col] = value - previous
+                previous = value
+
+
+def _entries(header: bytes):
+    """{tag: (type, count, position of its value)} of each IFD of a little-endian TIFF or
+    BigTIFF header, in file order."""
+    if header[:2] != b"II":
+        raise ValueError("not a little-endian TIFF")
+    big = struct.unpack_from("<H", header, 2)[0] == 43
+    count_fmt, entry_fmt, entry_size, inline = ("<Q", "<HHQ", 20, 8) if big else ("<H", "<HHI", 12, 4)
+    offset = struct.unpack_from("<Q" if big else "<I", header, 8 if big else 4)[0]
+    ifds = []
+    while offset:
+        (count,) = struct.unpack_from(count_fmt, header, offset)
+        first = offset + struct.calcsize(count_fmt)
+        tags = {}
+        for i in range(count):
+            position = first + i * entry_size
+            tag, kind, n = struct.unpack_from(entry_fmt, header, position)
+            value_at = position + 4 + inline
+            size = {3: 2, 4: 4, 16: 8}.get(kind, 1) * n
+            if size > inline:
+                value_at = struct.unpack_from("<Q" if big else "<I", header, value_at)[0]
+            tags[tag] = (kind, n, value_at)
+        ifds.append(tags)
+        (offset,) = struct.unpack_from("<Q" if big else "<I", header, first + count * entry_size)
+    return ifds
+
+
+def _value(header: bytes, entry) -> int:
+    kind, _, at = entry
+    return struct.unpack_from({3: "<H", 4: "<I", 16: "<Q"}[kind], header, at)[0]
+
+
+def assemble_cog(template: Path, cog: Path, levels: Sequence[Callable[[int, int], np.ndarray]],
+                 compress: str) -> None:
+    """Write ``cog``: the header of the GDAL ``template`` (a COG of the same raster with
+    every tile left out), then the tiles of each level, encoded.
+
+    Parameters
+    ----------
+    template : path   GDAL's COG with ``SPARSE_OK``: no tile written, so the file is the header.
+    cog : path   the file to write.
+    levels : callables   ``levels[k](row, col)`` is tile (row, col) of level k (0 the full
+        resolution, then each overview in the template's order), as a full tile
+        (partial tiles at the right and bottom edges padded).
+    compress : str   a key of :data:`ASSEMBLED`.
+    """
+    header = template.read_bytes()
+    ifds = _entries(header)
+    if any(struct.unpack_from("<%d%s" % (n, "I" if kind == _LONG else "Q"), header, at) != (0,) * n
+           for tags in ifds for kind, n, at in [tags[_TILE_OFFSETS]]):
+        raise ValueError(f"{template}: not a header alone (GDAL wrote tiles)")
+    if len(ifds) != len(levels):
+        raise ValueError(f"{template}: {len(ifds)} levels, {len(levels)} given")
+    patched = bytearray(header)
+    position = len(header)
+    with open(cog, "wb") as out, ThreadPoolExecutor(ENCODERS) as pool:
+        out.write(header)  # offsets filled in below
+        for tags, tile_of in reversed(list(zip(ifds, levels))):  # smallest overview first
+            width, height = _value(header, tags[256]), _value(header, tags[257])
+            tw, th = _value(header, tags[322]), _value(header, tags[323])
+            rows, cols = -(-height // th), -(-width // tw)
+            offsets, sizes = [], []
+            cells = [(row, col) for row in range(rows) for col in range(cols)]
+            for start in range(0, len(cells), ENCODE_AHEAD):
+                # Read here (a GDAL dataset is not shared between threads), encode there.
+                tiles = [tile_of(row, col) for row, col in cells[start:start + ENCODE_AHEAD]]
+                for data in pool.map(encode_tile, tiles, [compress] * len(tiles)):
+                    out.write(struct.pack("<I", len(data)))
+                    out.write(data)
+                    out.write(data[-4:])
+                    offsets.append(position + 4)
+                    sizes.append(len(data))
+                    position += len(data) + 8
+            for tag, values in ((_TILE_OFFSETS, offsets), (_TILE_BYTE_COUNTS, sizes)):
+                kind, n, at = tags[tag]
+                if n != len(values):
+                    raise ValueError(f"{template}: {n} tiles in the header, {len(values)} written")
+                if kind == _LONG and position > 0xFFFFFFFF:  # GDAL chose a classic TIFF
+                    raise ValueError(f"{cog}: over 4 GB, more than a classic TIFF holds")
+                struct.pack_into("<%d%s" % (n, "I" if kind == _LONG else "Q"), patched, at, *values)
+        out.seek(0)
+        out.write(patched)
+
+
+def tiles_of(read: Callable[[int, int, int, int], np.ndarray], width: int, height: int,
+             tile: int, dtype, fill) -> Callable[[int, int], np.ndarray]:
+    """Tile (row, col) of a ``width`` x ``height`` level from ``read(col_off, row_off,
+    w, h)``, padded with ``fill`` to a full ``tile`` x ``tile`` at the edges."""
+    def tile_at(row: int, col: int) -> np.ndarray:
+        x, y = col * tile, row * tile
+        w, h = min(tile, width - x), min(tile, height - y)
+        values = read(x, y, w, h)
+        if (h, w) == (tile, tile):
+            return values
+        full = np.full((tile, tile), fill, dtype)
+        full[:h, :w] = values
+        return full
+    return tile_at
+

@@ -1,0 +1,127 @@
+"""The COGs assembled from tiles encoded by snowmap.io.cog against GDAL's own COG driver:
+the same header to the byte (tile offsets and sizes aside), the same pixels at every level."""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+import rasterio
+from rasterio.crs import CRS
+from rasterio.transform import from_origin
+from rio_cogeo.cogeo import cog_validate
+
+from snowmap.io import cog
+from snowmap.io import write as write_module
+from snowmap.io.read import Grid
+from snowmap.io.write import OutputSet, ProductSpec
+
+# Not a multiple of the tile: partial edge tiles at every level; two overviews.
+GRID = Grid(CRS.from_epsg(32633), from_origin(500_000.0, 6_650_000.0, 10.0, 10.0), 1300, 1030)
+SPECS = {
+    "speed": ProductSpec("float32", math.nan, "speed with chains", "km/h", ramp="speed"),
+    "drag": ProductSpec("float64", -9999.0, "belly drag", "N"),
+    "nogo": ProductSpec("uint8", 255, "GO/NOGO", "class", categories={0: "go", 1: "NOGO"},
+                        colors={0: (0, 200, 0, 255), 1: (200, 0, 0, 255)}),
+    "flags": ProductSpec("uint16", 0, "out of range", "-", bitmask=True, bits=((1, "a"), (2, "b"))),
+}
+TAGS = {"vehicle": "m113", "created": "2024-01-01T00:00:00Z"}
+
+
+def full_band(name, rng):
+    shape = (GRID.height, GRID.width)
+    if name == "speed":
+        v = rng.gamma(2.0, 10.0, shape).astype(np.float32)  # full mantissas, like the kernels'
+        v[rng.random(shape) < 0.05] = np.nan
+        return v
+    if name == "drag":
+        return np.where(rng.random(shape) < 0.05, np.nan, rng.normal(500.0, 80.0, shape))
+    if name == "nogo":
+        return (rng.random(shape) < 0.3).astype(np.uint8)
+    return rng.integers(0, 4, shape).astype(np.uint16)
+
+
+BANDS = {name: full_band(name, np.random.default_rng(7)) for name in SPECS}
+
+
+def write(out_dir, block, compress="zstd"):
+    with OutputSet(out_dir, GRID, SPECS, TAGS, compress=compress) as out:
+        for row in range(0, GRID.height, block):
+            for col in range(0, GRID.width, block):
+                w = rasterio.windows.Window(col, row, min(block, GRID.width - col),
+                                            min(block, GRID.height - row))
+                for name in SPECS:
+                    out.write(name, w, BANDS[name][w.toslices()])
+
+
+def header(path):
+    """The file's header (everything before the first tile) with the tile offsets and
+    sizes zeroed."""
+    data = bytearray(path.read_bytes())
+    ifds = cog._entries(bytes(data))
+    first = min(struct.unpack_from("<I", data, tags[324][2])[0] for tags in ifds)
+    for tags in ifds:
+        for tag in (324, 325):
+            kind, n, at = tags[tag]
+            data[at:at + n * (4 if kind == 4 else 8)] = bytes(n * (4 if kind == 4 else 8))
+    return bytes(data[:first - 4])  # the first tile's size leader
+
+
+@pytest.fixture(scope="module")
+def both(tmp_path_factory):
+    """The same set written twice: tiles encoded here, and by GDAL's COG driver."""
+    root = tmp_path_factory.mktemp("cog")
+    write(root / "assembled", block=256)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(write_module, "ASSEMBLED", ())
+        write(root / "gdal", block=256)
+    return root / "assembled", root / "gdal"
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_assembled_cogs_are_gdals_to_the_byte_but_the_tiles(both, name):
+    assembled, gdal = (folder / f"{name}.tif" for folder in both)
+    assert cog_validate(assembled, quiet=True) == (True, [], [])
+    assert header(assembled) == header(gdal)
+    with rasterio.open(assembled) as a, rasterio.open(gdal) as g:
+        assert a.tags(ns="IMAGE_STRUCTURE") == g.tags(ns="IMAGE_STRUCTURE")
+        assert a.overviews(1) == g.overviews(1) == [2, 4]
+        assert a.read(1).tobytes() == g.read(1).tobytes()
+        expected = BANDS[name].astype(SPECS[name].dtype)
+        if name == "drag":
+            expected[np.isnan(expected)] = -9999.0
+        assert a.read(1).tobytes() == expected.tobytes()
+    for level in range(2):
+        with rasterio.open(assembled, overview_level=level) as a, \
+                rasterio.open(gdal, overview_level=level) as g:
+            assert a.read(1).tobytes() == g.read(1).tobytes()
+    sidecars = [(folder / f"{name}.tif.aux.xml") for folder in both]
+    assert [p.exists() for p in sidecars] == [SPECS[name].categorical] * 2
+    if SPECS[name].categorical:
+        assert sidecars[0].read_text() == sidecars[1].read_text()
+
+
+def test_unaligned_windows_and_no_compression_give_the_same_pixels(both, tmp_path):
+    # Windows of 300 px: the overviews come from the staged band at the end.
+    write(tmp_path / "unaligned", block=300)
+    write(tmp_path / "none", block=256, compress="none")
+    for name in SPECS:
+        with rasterio.open(both[0] / f"{name}.tif") as ref:
+            expected = ref.read(1).tobytes(), ref.read(1, out_shape=(258, 325)).tobytes()
+        for folder in ("unaligned", "none"):
+            path = tmp_path / folder / f"{name}.tif"
+            assert cog_validate(path, quiet=True)[0]
+            with rasterio.open(path) as ds:
+                assert (ds.read(1).tobytes(), ds.read(1, out_shape=(258, 325)).tobytes()) == expected
+
+
+def test_the_float_predictor_is_tiffs():
+    # Worked by hand: float32 1.0 = 3f 80 00 00, 2.0 = 40 00 00 00, one row; the bytes by
+    # significance 3f 40 | 80 00 | 00 00 | 00 00, then each less the one before (mod 256).
+    row = np.array([[1.0, 2.0]], np.float32)
+    assert cog.float_predictor(row).tolist() == [[0x3F, 0x01, 0x40, 0x80, 0x00, 0x00, 0x00, 0x00]]
+
+
+def test_a_template_with_tiles_is_refused(tmp_path, both):
+    with pytest.raises(ValueError, match="not a header alone"):
+        cog.assemble_cog(both[1] / "speed.tif", tmp_path / "x.tif", [None] * 3, "zstd")
