@@ -42,7 +42,10 @@ _LONG, _LONG8 = 4, 16
 
 def encode_tile(tile: np.ndarray, compress: str) -> bytes:
     """One tile's bytes as libtiff stores them: ZSTD after the floating-point predictor
-    (TIFF predictor 3, along the rows) on float bands; ``none``: raw."""
+    (TIFF predictor 3, along the rows) on float bands; ``none``: raw. Bytes are a tile
+    encoded already."""
+    if isinstance(tile, bytes):
+        return tile
     tile = np.ascontiguousarray(tile, tile.dtype.newbyteorder("<"))  # GDAL writes "II"
     if compress == "none":
         return tile.tobytes()

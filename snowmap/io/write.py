@@ -49,7 +49,7 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import ASSEMBLED, assemble_cog, tiles_of
+from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, tiles_of
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -294,6 +294,13 @@ class OutputSet:
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
         self._jobs: dict[str, object] | None = None
+        # Full-resolution tiles encoded as their windows come (the assembled compressions,
+        # windows on the tile grid): appended to ``<name>.tiles``, {(row, col): (offset,
+        # size)} each; the staged band holds only the others (it is sparse).
+        self._streams = compress in ASSEMBLED
+        self._tiles: dict[str, dict[tuple[int, int], tuple[int, int]]] = {n: {} for n in self.specs}
+        self._tile_files: dict[str, object] = {}
+        self._encoders: ThreadPoolExecutor | None = None
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -356,6 +363,10 @@ class OutputSet:
             self._links = _symlinks_work(self._staging)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
+                if self._streams:
+                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")  # noqa: SIM115
+            if self._streams:
+                self._encoders = ThreadPoolExecutor(ENCODERS)
             for dtype, count in self._unfinished.items():
                 self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
@@ -424,10 +435,17 @@ class OutputSet:
             self._update_range(name, values, spec)
         # Once a product's overviews come from its staged band, its windows need no halving.
         pieces = self._overview_pieces(window, values, spec) if name in self._streamed else None
+        tiles = self._encoded_tiles(window, values) if self._streams else None
         with self._lock:
             try:
                 _step(f"write {name}")
-                self._datasets[name].write(values, 1, window=window)
+                if tiles is None:
+                    self._datasets[name].write(values, 1, window=window)
+                else:
+                    out, index = self._tile_files[name], self._tiles[name]
+                    for cell, data in tiles:
+                        index[cell] = (out.tell(), len(data))
+                        out.write(data)
                 if pieces is None:
                     self._streamed.discard(name)
                 elif name in self._streamed:
@@ -479,6 +497,8 @@ class OutputSet:
 
     def _open_staged(self, name, spec):
         options = {**STAGING_OPTIONS, **self._staging_options()}
+        if self._streams:  # a tile no window wrote here (it was streamed) takes no space
+            options["sparse_ok"] = True
         ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
@@ -545,6 +565,26 @@ class OutputSet:
             pieces.append(values)
         return pieces
 
+    def _encoded_tiles(self, window, values) -> list | None:
+        """The full-resolution tiles of one window, encoded on the encoder threads:
+        [((row, col), bytes)], or None when the window is not on the tile grid."""
+        col, row = int(window.col_off), int(window.row_off)
+        height, width = values.shape
+        if col % TILE or row % TILE or (width % TILE and col + width != self.grid.width) \
+                or (height % TILE and row + height != self.grid.height):
+            return None
+        cells = [(y, x) for y in range(0, height, TILE) for x in range(0, width, TILE)]
+        tiles = []
+        for y, x in cells:
+            tile = values[y:y + TILE, x:x + TILE]
+            if tile.shape != (TILE, TILE):  # an edge tile: TIFF stores it whole
+                full = np.zeros((TILE, TILE), values.dtype)
+                full[:tile.shape[0], :tile.shape[1]] = tile
+                tile = full
+            tiles.append(tile)
+        encoded = self._encoders.map(encode_tile, tiles, [self.compress] * len(tiles))
+        return list(zip([((row + y) // TILE, (col + x) // TILE) for y, x in cells], encoded))
+
     def _finished(self, name) -> None:
         """A product is converted (or failed): the last of its dtype frees their overviews."""
         dtype = self.specs[name].dtype
@@ -596,12 +636,13 @@ class OutputSet:
             # GDAL writes the last blocks when a file is closed, and a full disk there is
             # only logged: a tile it could not write would read back as zeros.
             dtype, band = self._band[name]
-            files = [(self._staging / f"{name}.staged.tif", 1)]
+            # The tiles streamed to <name>.tiles are not in the staged band.
+            files = [(self._staging / f"{name}.staged.tif", 1, self._tiles[name])]
             if name in self._streamed:
-                files += [(path, band) for path in self._level_paths(dtype)]
-            for staged, bidx in files:
+                files += [(path, band, ()) for path in self._level_paths(dtype)]
+            for staged, bidx, streamed in files:
                 with rasterio.open(staged) as ds:
-                    if problem := _tile_outside(ds, staged.stat().st_size, bidx):
+                    if problem := _tile_outside(ds, staged.stat().st_size, bidx, streamed):
                         raise OSError(f"staged band {name}: {problem}")
         # Several products at a time: the single-threaded stretches of one (its overviews,
         # GDAL's layout) leave the cores to the others. The widest types start first.
@@ -772,7 +813,7 @@ class OutputSet:
         source = self._staging / f"{name}.vrt"
         template = self._staging / f"{name}.template.tif"
         empty = _source_vrt(bands[0][0], source, spec.categories, [], empty=True)
-        made = [template, *empty]
+        made = [template, *empty, self._staging / f"{name}.tiles"]
         rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
         with contextlib.ExitStack() as stack:
             levels = []
@@ -781,6 +822,10 @@ class OutputSet:
                 fd = os.open(path, os.O_RDONLY)
                 stack.callback(os.close, fd)
                 levels.append(_level_tiles(ds, band, fd))
+            if streamed := self._tiles[name]:
+                fd = os.open(self._staging / f"{name}.tiles", os.O_RDONLY)
+                stack.callback(os.close, fd)
+                levels[0] = functools.partial(_streamed_tile, streamed, fd, levels[0])
             assemble_cog(template, cog, levels, self.compress)
         sidecar = template.with_name(template.name + ".aux.xml")  # the category names
         if sidecar.exists():
@@ -833,8 +878,12 @@ class OutputSet:
         first failure."""
         datasets, self._datasets = self._datasets, {}
         levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
+        tile_files, self._tile_files = self._tile_files, {}
+        if self._encoders is not None:
+            self._encoders.shutdown()
+            self._encoders = None
         failure = None
-        for ds in [*datasets.values(), *levels]:
+        for ds in [*datasets.values(), *levels, *tile_files.values()]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -860,12 +909,14 @@ class OutputSet:
                 shutil.rmtree(staging, ignore_errors=True)
 
 
-def _tile_outside(ds, file_size: int, bidx: int = 1) -> str | None:
+def _tile_outside(ds, file_size: int, bidx: int = 1, elsewhere=()) -> str | None:
     """Which tile of band ``bidx`` of a GeoTIFF level (``ds``) is missing or ends past
-    ``file_size``, if any."""
+    ``file_size``, if any; the tiles (row, col) in ``elsewhere`` are not looked for."""
     height, width = ds.block_shapes[bidx - 1]
     for row in range(-(-ds.height // height)):
         for col in range(-(-ds.width // width)):
+            if (row, col) in elsewhere:
+                continue
             offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=bidx)
             size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=bidx)
             if not offset or not size or int(offset) + int(size) > file_size:
@@ -1014,6 +1065,18 @@ def _source_vrt(staged, vrt, categories, levels, empty=False):
         ET.SubElement(overview, "SourceBand").text = "1"
     tree.write(vrt, encoding="utf-8")
     return written
+
+
+def _streamed_tile(index, fd, staged, row, col):
+    """Full-resolution tile (row, col): its encoded bytes where its window streamed it
+    (``index``: (row, col) -> (offset, size) in the file ``fd``), else from ``staged``."""
+    if (row, col) not in index:
+        return staged(row, col)
+    offset, size = index[row, col]
+    data = os.pread(fd, size, offset)
+    if len(data) != size:
+        raise OSError(f"streamed tile {row}, {col} is cut off")
+    return data
 
 
 def _level_tiles(ds, band, fd):

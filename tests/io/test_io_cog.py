@@ -44,14 +44,18 @@ def full_band(name, rng):
 BANDS = {name: full_band(name, np.random.default_rng(7)) for name in SPECS}
 
 
-def write(out_dir, block, compress="zstd"):
+def blocks(block, top=0):
+    for row in range(top, GRID.height, block):
+        for col in range(0, GRID.width, block):
+            yield rasterio.windows.Window(col, row, min(block, GRID.width - col),
+                                          min(block, GRID.height - row))
+
+
+def write(out_dir, windows, compress="zstd"):
     with OutputSet(out_dir, GRID, SPECS, TAGS, compress=compress) as out:
-        for row in range(0, GRID.height, block):
-            for col in range(0, GRID.width, block):
-                w = rasterio.windows.Window(col, row, min(block, GRID.width - col),
-                                            min(block, GRID.height - row))
-                for name in SPECS:
-                    out.write(name, w, BANDS[name][w.toslices()])
+        for w in windows:
+            for name in SPECS:
+                out.write(name, w, BANDS[name][w.toslices()])
 
 
 def header(path):
@@ -69,12 +73,13 @@ def header(path):
 
 @pytest.fixture(scope="module")
 def both(tmp_path_factory):
-    """The same set written twice: tiles encoded here, and by GDAL's COG driver."""
+    """The same set written twice: tiles encoded here (streamed, as the windows are on the
+    tile grid), and by GDAL's COG driver."""
     root = tmp_path_factory.mktemp("cog")
-    write(root / "assembled", block=256)
+    write(root / "assembled", blocks(512))
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(write_module, "ASSEMBLED", ())
-        write(root / "gdal", block=256)
+        write(root / "gdal", blocks(256))
     return root / "assembled", root / "gdal"
 
 
@@ -102,13 +107,15 @@ def test_assembled_cogs_are_gdals_to_the_byte_but_the_tiles(both, name):
 
 
 def test_unaligned_windows_and_no_compression_give_the_same_pixels(both, tmp_path):
-    # Windows of 300 px: the overviews come from the staged band at the end.
-    write(tmp_path / "unaligned", block=300)
-    write(tmp_path / "none", block=256, compress="none")
+    # Windows of 300 px: the tiles and overviews come from the staged band at the end;
+    # "mixed": the first row of tiles streamed, the rest staged.
+    write(tmp_path / "unaligned", blocks(300))
+    write(tmp_path / "mixed", [*blocks(512)][:3] + [*blocks(300, top=512)])
+    write(tmp_path / "none", blocks(1024), compress="none")
     for name in SPECS:
         with rasterio.open(both[0] / f"{name}.tif") as ref:
             expected = ref.read(1).tobytes(), ref.read(1, out_shape=(258, 325)).tobytes()
-        for folder in ("unaligned", "none"):
+        for folder in ("unaligned", "mixed", "none"):
             path = tmp_path / folder / f"{name}.tif"
             assert cog_validate(path, quiet=True)[0]
             with rasterio.open(path) as ds:
