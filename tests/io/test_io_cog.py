@@ -63,7 +63,8 @@ def header(path):
     sizes zeroed."""
     data = bytearray(path.read_bytes())
     ifds = cog._entries(bytes(data))
-    first = min(struct.unpack_from("<I", data, tags[324][2])[0] for tags in ifds)
+    first = min(struct.unpack_from("<I" if tags[324][0] == 4 else "<Q", data, tags[324][2])[0]
+                for tags in ifds)
     for tags in ifds:
         for tag in (324, 325):
             kind, n, at = tags[tag]
@@ -120,6 +121,22 @@ def test_unaligned_windows_and_no_compression_give_the_same_pixels(both, tmp_pat
             assert cog_validate(path, quiet=True)[0]
             with rasterio.open(path) as ds:
                 assert (ds.read(1).tobytes(), ds.read(1, out_shape=(258, 325)).tobytes()) == expected
+
+
+def test_a_bigtiff_is_assembled_as_gdal_writes_it(tmp_path, monkeypatch):
+    # The products of a map over ~32k px a side (4 GB a band) are BigTIFFs: 8-byte offsets.
+    monkeypatch.setattr(write_module, "COG_OPTIONS", {**write_module.COG_OPTIONS, "BIGTIFF": "YES"})
+    write(tmp_path / "assembled", blocks(512))
+    monkeypatch.setattr(write_module, "ASSEMBLED", ())
+    write(tmp_path / "gdal", blocks(512))
+    for name in ("speed", "nogo"):
+        assembled, gdal = (tmp_path / folder / f"{name}.tif" for folder in ("assembled", "gdal"))
+        assert assembled.read_bytes()[2:4] == b"+\x00"  # 43: BigTIFF
+        assert cog_validate(assembled, quiet=True) == (True, [], [])
+        assert header(assembled) == header(gdal)
+        with rasterio.open(assembled) as a, rasterio.open(gdal) as g:
+            assert a.read(1).tobytes() == g.read(1).tobytes()
+            assert a.read(1, out_shape=(258, 325)).tobytes() == g.read(1, out_shape=(258, 325)).tobytes()
 
 
 def test_the_float_predictor_is_tiffs():
