@@ -14,7 +14,6 @@ from pathlib import Path
 import numba
 import numpy as np
 import rasterio
-import rasterio.shutil
 from rasterio.windows import Window
 
 from snowmap.bench import scenes
@@ -332,7 +331,8 @@ def raw_floor(inputs: FloorInputs, output: Path) -> float:
 
 # Where an OutputSet's time goes: the steps timed by io_floor_breakdown (seconds summed
 # over the threads that finish the products in parallel).
-BREAKDOWN_STEPS = (("_cog_copy", "GDAL COG driver: compression and layout, one pass"),
+BREAKDOWN_STEPS = (("_assemble", "the COGs: GDAL's header, the overviews' tiles encoded, every "
+                                 "tile copied in COG order"),
                    ("_verify", "check of every tile of every level"),
                    ("_fsync", "fsync of the set"))
 
@@ -355,12 +355,8 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
                     spent[key] += time.perf_counter() - begin
         return call
 
-    copy, verify, commit = rasterio.shutil.copy, OutputSet._verify, OutputSet._commit
+    assemble, verify, commit = OutputSet._assemble, OutputSet._verify, OutputSet._commit
     patched = {"_fsync": write_module._fsync}
-
-    def cog_copy(source, target, *args, **kw):
-        return (timed("_cog_copy", copy) if kw.get("driver") == "COG" else copy)(
-            source, target, *args, **kw)
 
     def timed_commit(self):
         spent["windows"] = time.perf_counter() - started
@@ -369,14 +365,14 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
     try:
         for name, func in patched.items():
             setattr(write_module, name, timed(name, func))
-        rasterio.shutil.copy = cog_copy
-        OutputSet._verify, OutputSet._commit = timed("_verify", verify), timed_commit
+        OutputSet._assemble, OutputSet._verify = timed("_assemble", assemble), timed("_verify", verify)
+        OutputSet._commit = timed_commit
         started = time.perf_counter()
         seconds = io_floor(inputs, output)
     finally:
         for name, func in patched.items():
             setattr(write_module, name, func)
-        rasterio.shutil.copy, OutputSet._verify, OutputSet._commit = copy, verify, commit
+        OutputSet._assemble, OutputSet._verify, OutputSet._commit = assemble, verify, commit
     return seconds, spent
 
 
@@ -457,7 +453,8 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         "",
         "| step | " + " | ".join(f"{s}^2 [s]" for s in rows) + " |",
         "|---|" + "---|" * len(rows),
-        "| reading the inputs, staging the windows and their overviews (uncompressed tiles) | "
+        "| reading the inputs, the windows' tiles encoded (ZSTD) and their overviews staged "
+        "(uncompressed) | "
         + " | ".join(f"{r['steps']['windows']:.1f}" for r in rows.values()) + " |",
         *[f"| {label} | " + " | ".join(f"{r['steps'][key]:.1f}" for r in rows.values()) + " |"
           for key, label in BREAKDOWN_STEPS],
