@@ -1,7 +1,7 @@
 """Writing the product rasters of a run as Cloud-Optimized GeoTIFFs, all or nothing.
 
-:class:`OutputSet` streams windows into tiled temporary GeoTIFFs in a staging folder
-inside the output folder, converts each to a COG with overviews, tags, colour table,
+:class:`OutputSet` streams windows into encoded tiles and tiled temporary GeoTIFFs in a
+staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
 category names and a QGIS style when the ``with`` block ends without error, and only
 then renames the finished files into place::
 
@@ -65,7 +65,7 @@ STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blocky
                    "bigtiff": "IF_SAFER"}
 STAGING_RAW_MAX = 4 << 30
 STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
-# The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
+# The overview levels, computed here and encoded into the COG: level k is tiled in
 # tiles of TILE >> (k - 1) px (16 px at least), so that each 1024 px block (the default)
 # writes whole tiles of levels 1-6 (no tile read back and merged); deeper levels, on grids
 # over ~32k px, take partial tiles.
@@ -202,14 +202,18 @@ class OutputSet:
     pixels for continuous ones), staged in files of their own: the staged band is never
     read back for them. A product written in windows that do not cover whole cells of the
     coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
-    overviews from its staged band at the end instead. On a clean exit of the ``with``
-    block the staged bands are finished a few at a time (GDAL releases the GIL): GDAL's COG
-    driver writes each band and its overviews in one pass (``compress``, floating-point
-    predictor on floats, 512 px tiles). It needs every overview before it writes: a COG
-    stores the overviews' tiles ahead of the full-resolution ones (smallest level first,
-    as COG readers and validators require), so no file can be written while the windows
-    still come. Each COG is checked (size, type, CRS, COG layout, every tile of every
-    level within the file).
+    overviews from its staged band at the end instead. With ZSTD (the default) or no
+    compression, the full-resolution tiles of a window on the 512 px tile grid are encoded
+    as it is written (on :data:`snowmap.io.cog.ENCODERS` threads, floating-point predictor
+    on floats) and kept encoded in ``<name>.tiles``; only the other windows are staged.
+    On a clean exit of the ``with`` block the products are finished a few at a time:
+    GDAL's COG driver writes each file's header from a source without pixels, and
+    :func:`snowmap.io.cog.assemble_cog` appends the overviews' tiles, encoded then, and
+    the full-resolution ones (the other compressions: GDAL's COG driver encodes the staged
+    band and its overviews in one pass). No file can be written while the windows still
+    come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
+    level first, as COG readers and validators require). Each COG is checked (size, type,
+    CRS, COG layout, every tile of every level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
