@@ -14,6 +14,7 @@ layout GDAL reports (``LAYOUT=COG``) are GDAL's own.
 
 from __future__ import annotations
 
+import os
 import struct
 import threading
 from collections.abc import Callable, Sequence
@@ -32,8 +33,8 @@ ASSEMBLED = ("zstd", "none")
 # frame), which GDAL does not offer below 1. Integer codes compress 20x: level 1.
 ZSTD_LEVELS = {"f": -1, "i": 1, "u": 1}
 # Each file's tiles are encoded on ENCODERS threads, ENCODE_AHEAD tiles read at a time.
-ENCODERS = 2
-ENCODE_AHEAD = 8
+ENCODERS = max(2, min(4, os.cpu_count() or 1))
+ENCODE_AHEAD = 4 * ENCODERS
 _compressors = threading.local()  # a zstandard compressor is not shared between threads
 
 _TILE_OFFSETS, _TILE_BYTE_COUNTS = 324, 325
