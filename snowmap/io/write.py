@@ -368,7 +368,7 @@ class OutputSet:
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
                 if self._streams:
-                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")  # noqa: SIM115
+                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")
             if self._streams:
                 self._encoders = ThreadPoolExecutor(ENCODERS)
             for dtype, count in self._unfinished.items():
