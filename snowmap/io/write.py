@@ -1,7 +1,7 @@
 """Writing the product rasters of a run as Cloud-Optimized GeoTIFFs, all or nothing.
 
-:class:`OutputSet` streams windows into tiled temporary GeoTIFFs in a staging folder
-inside the output folder, converts each to a COG with overviews, tags, colour table,
+:class:`OutputSet` streams windows into encoded tiles and tiled temporary GeoTIFFs in a
+staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
 category names and a QGIS style when the ``with`` block ends without error, and only
 then renames the finished files into place::
 
@@ -49,6 +49,7 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
+from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, tiles_of
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -64,7 +65,7 @@ STAGING_OPTIONS = {"driver": "GTiff", "tiled": True, "blockxsize": TILE, "blocky
                    "bigtiff": "IF_SAFER"}
 STAGING_RAW_MAX = 4 << 30
 STAGING_COMPRESSED = {"compress": "ZSTD", "zstd_level": 1}
-# The overview levels, computed here and handed to GDAL's COG driver: level k is tiled in
+# The overview levels, computed here and encoded into the COG: level k is tiled in
 # tiles of TILE >> (k - 1) px (16 px at least), so that each 1024 px block (the default)
 # writes whole tiles of levels 1-6 (no tile read back and merged); deeper levels, on grids
 # over ~32k px, take partial tiles.
@@ -201,14 +202,18 @@ class OutputSet:
     pixels for continuous ones), staged in files of their own: the staged band is never
     read back for them. A product written in windows that do not cover whole cells of the
     coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
-    overviews from its staged band at the end instead. On a clean exit of the ``with``
-    block the staged bands are finished a few at a time (GDAL releases the GIL): GDAL's COG
-    driver writes each band and its overviews in one pass (``compress``, floating-point
-    predictor on floats, 512 px tiles). It needs every overview before it writes: a COG
-    stores the overviews' tiles ahead of the full-resolution ones (smallest level first,
-    as COG readers and validators require), so no file can be written while the windows
-    still come. Each COG is checked (size, type, CRS, COG layout, every tile of every
-    level within the file).
+    overviews from its staged band at the end instead. With ZSTD (the default) or no
+    compression, the full-resolution tiles of a window on the 512 px tile grid are encoded
+    as it is written (on :data:`snowmap.io.cog.ENCODERS` threads, floating-point predictor
+    on floats) and kept encoded in ``<name>.tiles``; only the other windows are staged.
+    On a clean exit of the ``with`` block the products are finished a few at a time:
+    GDAL's COG driver writes each file's header from a source without pixels, and
+    :func:`snowmap.io.cog.assemble_cog` appends the overviews' tiles, encoded then, and
+    the full-resolution ones (the other compressions: GDAL's COG driver encodes the staged
+    band and its overviews in one pass). No file can be written while the windows still
+    come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
+    level first, as COG readers and validators require). Each COG is checked (size, type,
+    CRS, COG layout, every tile of every level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
@@ -293,6 +298,13 @@ class OutputSet:
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
         self._jobs: dict[str, object] | None = None
+        # Full-resolution tiles encoded as their windows come (the assembled compressions,
+        # windows on the tile grid): appended to ``<name>.tiles``, {(row, col): (offset,
+        # size)} each; the staged band holds only the others (it is sparse).
+        self._streams = compress in ASSEMBLED
+        self._tiles: dict[str, dict[tuple[int, int], tuple[int, int]]] = {n: {} for n in self.specs}
+        self._tile_files: dict[str, object] = {}
+        self._encoders: ThreadPoolExecutor | None = None
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -355,6 +367,10 @@ class OutputSet:
             self._links = _symlinks_work(self._staging)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
+                if self._streams:
+                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")
+            if self._streams:
+                self._encoders = ThreadPoolExecutor(ENCODERS)
             for dtype, count in self._unfinished.items():
                 self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
@@ -423,10 +439,17 @@ class OutputSet:
             self._update_range(name, values, spec)
         # Once a product's overviews come from its staged band, its windows need no halving.
         pieces = self._overview_pieces(window, values, spec) if name in self._streamed else None
+        tiles = self._encoded_tiles(window, values) if self._streams else None
         with self._lock:
             try:
                 _step(f"write {name}")
-                self._datasets[name].write(values, 1, window=window)
+                if tiles is None:
+                    self._datasets[name].write(values, 1, window=window)
+                else:
+                    out, index = self._tile_files[name], self._tiles[name]
+                    for cell, data in tiles:
+                        index[cell] = (out.tell(), len(data))
+                        out.write(data)
                 if pieces is None:
                     self._streamed.discard(name)
                 elif name in self._streamed:
@@ -478,6 +501,8 @@ class OutputSet:
 
     def _open_staged(self, name, spec):
         options = {**STAGING_OPTIONS, **self._staging_options()}
+        if self._streams:  # a tile no window wrote here (it was streamed) takes no space
+            options["sparse_ok"] = True
         ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
@@ -544,6 +569,26 @@ class OutputSet:
             pieces.append(values)
         return pieces
 
+    def _encoded_tiles(self, window, values) -> list | None:
+        """The full-resolution tiles of one window, encoded on the encoder threads:
+        [((row, col), bytes)], or None when the window is not on the tile grid."""
+        col, row = int(window.col_off), int(window.row_off)
+        height, width = values.shape
+        if col % TILE or row % TILE or (width % TILE and col + width != self.grid.width) \
+                or (height % TILE and row + height != self.grid.height):
+            return None
+        cells = [(y, x) for y in range(0, height, TILE) for x in range(0, width, TILE)]
+        tiles = []
+        for y, x in cells:
+            tile = values[y:y + TILE, x:x + TILE]
+            if tile.shape != (TILE, TILE):  # an edge tile: TIFF stores it whole
+                full = np.zeros((TILE, TILE), values.dtype)
+                full[:tile.shape[0], :tile.shape[1]] = tile
+                tile = full
+            tiles.append(tile)
+        encoded = self._encoders.map(encode_tile, tiles, [self.compress] * len(tiles))
+        return list(zip([((row + y) // TILE, (col + x) // TILE) for y, x in cells], encoded))
+
     def _finished(self, name) -> None:
         """A product is converted (or failed): the last of its dtype frees their overviews."""
         dtype = self.specs[name].dtype
@@ -595,12 +640,13 @@ class OutputSet:
             # GDAL writes the last blocks when a file is closed, and a full disk there is
             # only logged: a tile it could not write would read back as zeros.
             dtype, band = self._band[name]
-            files = [(self._staging / f"{name}.staged.tif", 1)]
+            # The tiles streamed to <name>.tiles are not in the staged band.
+            files = [(self._staging / f"{name}.staged.tif", 1, self._tiles[name])]
             if name in self._streamed:
-                files += [(path, band) for path in self._level_paths(dtype)]
-            for staged, bidx in files:
+                files += [(path, band, ()) for path in self._level_paths(dtype)]
+            for staged, bidx, streamed in files:
                 with rasterio.open(staged) as ds:
-                    if problem := _tile_outside(ds, staged.stat().st_size, bidx):
+                    if problem := _tile_outside(ds, staged.stat().st_size, bidx, streamed):
                         raise OSError(f"staged band {name}: {problem}")
         # Several products at a time: the single-threaded stretches of one (its overviews,
         # GDAL's layout) leave the cores to the others. The widest types start first.
@@ -731,23 +777,29 @@ class OutputSet:
 
     def _to_cog(self, name, spec, cog):
         staged = self._staging / f"{name}.staged.tif"
-        own = []  # overview files of this product alone
+        source = self._staging / f"{name}.vrt"
+        own = []  # files of this product alone
         try:
             if name in self._streamed:  # computed from the windows
                 dtype, band = self._band[name]
-                # GDAL copies an overview's whole dataset: a one-band VRT of each level
-                own = levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
-                                for k, path in enumerate(self._level_paths(dtype), 1)]
+                bands = [(path, band) for path in self._level_paths(dtype)]
             else:
-                own = levels = _write_overviews(staged, spec, self._overviews)
-            source = self._staging / f"{name}.vrt"
-            _source_vrt(staged, source, spec.categories, levels)
+                own = _write_overviews(staged, spec, self._overviews)
+                bands = [(path, 1) for path in own]
             options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
             if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
                 options["PREDICTOR"] = "FLOATING_POINT"
             # AUTO takes the source's overviews as they are; NONE where there are none.
-            options["OVERVIEWS"] = "AUTO" if levels else "NONE"
-            rasterio.shutil.copy(source, cog, driver="COG", **options)
+            options["OVERVIEWS"] = "AUTO" if bands else "NONE"
+            if self.compress in ASSEMBLED:
+                own += self._assemble(name, spec, [(staged, 1), *bands], cog, options)
+            else:
+                # GDAL copies an overview's whole dataset: a one-band VRT of each level
+                levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
+                          for k, (path, band) in enumerate(bands, 1)]
+                own += levels
+                _source_vrt(staged, source, spec.categories, levels)
+                rasterio.shutil.copy(source, cog, driver="COG", **options)
         finally:
             for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
@@ -756,6 +808,33 @@ class OutputSet:
         _step(f"converted {name}")
         self._verify(name, spec, cog)
         _fsync(cog)  # now, on this thread, while other products are compressed
+
+    def _assemble(self, name, spec, bands, cog, options) -> list[Path]:
+        """Write ``cog`` from the staged band and its overview bands (``(path, band)``
+        each, largest first) with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver
+        writes the header from a source without pixels, the tiles are encoded here; the
+        files it made."""
+        source = self._staging / f"{name}.vrt"
+        template = self._staging / f"{name}.template.tif"
+        empty = _source_vrt(bands[0][0], source, spec.categories, [], empty=True)
+        made = [template, *empty, self._staging / f"{name}.tiles"]
+        rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
+        with contextlib.ExitStack() as stack:
+            levels = []
+            for path, band in bands:
+                ds = stack.enter_context(rasterio.open(path))
+                fd = os.open(path, os.O_RDONLY)
+                stack.callback(os.close, fd)
+                levels.append(_level_tiles(ds, band, fd))
+            if streamed := self._tiles[name]:
+                fd = os.open(self._staging / f"{name}.tiles", os.O_RDONLY)
+                stack.callback(os.close, fd)
+                levels[0] = functools.partial(_streamed_tile, streamed, fd, levels[0])
+            assemble_cog(template, cog, levels, self.compress)
+        sidecar = template.with_name(template.name + ".aux.xml")  # the category names
+        if sidecar.exists():
+            os.replace(sidecar, cog.with_name(cog.name + ".aux.xml"))
+        return made
 
     def _verify(self, name, spec, cog):
         """Check a finished COG: GDAL can report success on a full disk and leave a
@@ -803,8 +882,12 @@ class OutputSet:
         first failure."""
         datasets, self._datasets = self._datasets, {}
         levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
+        tile_files, self._tile_files = self._tile_files, {}
+        if self._encoders is not None:
+            self._encoders.shutdown()
+            self._encoders = None
         failure = None
-        for ds in [*datasets.values(), *levels]:
+        for ds in [*datasets.values(), *levels, *tile_files.values()]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -830,12 +913,14 @@ class OutputSet:
                 shutil.rmtree(staging, ignore_errors=True)
 
 
-def _tile_outside(ds, file_size: int, bidx: int = 1) -> str | None:
+def _tile_outside(ds, file_size: int, bidx: int = 1, elsewhere=()) -> str | None:
     """Which tile of band ``bidx`` of a GeoTIFF level (``ds``) is missing or ends past
-    ``file_size``, if any."""
+    ``file_size``, if any; the tiles (row, col) in ``elsewhere`` are not looked for."""
     height, width = ds.block_shapes[bidx - 1]
     for row in range(-(-ds.height // height)):
         for col in range(-(-ds.width // width)):
+            if (row, col) in elsewhere:
+                continue
             offset = ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=bidx)
             size = ds.get_tag_item(f"BLOCK_SIZE_{col}_{row}", "TIFF", bidx=bidx)
             if not offset or not size or int(offset) + int(size) > file_size:
@@ -950,13 +1035,30 @@ def _band_vrt(path: Path, band: int, vrt: Path) -> Path:
     return vrt
 
 
-def _source_vrt(staged, vrt, categories, levels):
+def _source_vrt(staged, vrt, categories, levels, empty=False):
     """A VRT of ``staged`` with the overview files ``levels`` and, for a categorical band,
     GDAL category names; the COG copy carries both over (GTiff keeps the names in a
-    ``.aux.xml`` sidecar: TIFF has no tag for them)."""
+    ``.aux.xml`` sidecar: TIFF has no tag for them). ``empty``: without its pixels, and
+    with overviews of the COG's level sizes, as empty VRTs too; the VRTs it wrote."""
     rasterio.shutil.copy(staged, vrt, driver="VRT")
     tree = ET.parse(vrt)
-    band = tree.getroot().find("VRTRasterBand")
+    root = tree.getroot()
+    band = root.find("VRTRasterBand")
+    written = []
+    if empty:
+        for source in [e for e in band if e.tag.endswith("Source")]:
+            band.remove(source)
+        width, height = int(root.get("rasterXSize")), int(root.get("rasterYSize"))
+        for k, (w, h) in enumerate(_level_sizes(width, height, _overview_count(width, height)), 1):
+            level = vrt.with_name(f"{vrt.stem}.empty{k}.vrt")
+            dataset = ET.Element("VRTDataset", rasterXSize=str(w), rasterYSize=str(h))
+            level_band = ET.SubElement(dataset, "VRTRasterBand", dataType=band.get("dataType"),
+                                       band="1")
+            if band.find("NoDataValue") is not None:  # so that GDAL finds its tiles empty
+                ET.SubElement(level_band, "NoDataValue").text = band.find("NoDataValue").text
+            ET.ElementTree(dataset).write(level, encoding="utf-8")
+            written.append(level)
+        levels = written
     if categories is not None:
         names = ET.SubElement(band, "CategoryNames")
         for code in range(max(categories) + 1):
@@ -966,6 +1068,39 @@ def _source_vrt(staged, vrt, categories, levels):
         ET.SubElement(overview, "SourceFilename", relativeToVRT="1").text = level.name
         ET.SubElement(overview, "SourceBand").text = "1"
     tree.write(vrt, encoding="utf-8")
+    return written
+
+
+def _streamed_tile(index, fd, staged, row, col):
+    """Full-resolution tile (row, col): its encoded bytes where its window streamed it
+    (``index``: (row, col) -> (offset, size) in the file ``fd``), else from ``staged``."""
+    if (row, col) not in index:
+        return staged(row, col)
+    offset, size = index[row, col]
+    data = os.pread(fd, size, offset)
+    if len(data) != size:
+        raise OSError(f"streamed tile {row}, {col} is cut off")
+    return data
+
+
+def _level_tiles(ds, band, fd):
+    """Tile (row, col) of band ``band`` of a staged GeoTIFF ``ds`` (open as ``fd`` too),
+    TILE x TILE px. A staged tile of that size, uncompressed, is read from the file as it
+    is (a TIFF stores the edge tiles whole too); others are read through GDAL."""
+    dtype = np.dtype(ds.dtypes[band - 1])
+    if "COMPRESSION" in ds.tags(ns="IMAGE_STRUCTURE") or ds.block_shapes[band - 1] != (TILE, TILE):
+        def read(col, row, width, height):
+            return ds.read(band, window=Window(col, row, width, height))
+        return tiles_of(read, ds.width, ds.height, TILE, dtype, 0)
+    size = TILE * TILE * dtype.itemsize
+
+    def raw(row, col):
+        offset = int(ds.get_tag_item(f"BLOCK_OFFSET_{col}_{row}", "TIFF", bidx=band))
+        data = os.pread(fd, size, offset)
+        if len(data) != size:
+            raise OSError(f"{ds.name}: tile {row}, {col} is cut off")
+        return np.frombuffer(data, dtype.newbyteorder("<")).reshape(TILE, TILE)
+    return raw
 
 
 def _overview_count(width: int, height: int) -> int:
