@@ -139,10 +139,13 @@ def out_of_range_areas(masks, mapped, row_area_m2, bits=_BIT_VALUES) -> np.ndarr
         them. Summed over the blocks of a map and divided by its mapped area, they are the
         shares a summary reports (:func:`out_of_range_shares`).
     """
-    masks = np.asarray(masks).astype(np.int64)
     weights = np.where(mapped, np.asarray(row_area_m2, np.float64)[:, None], 0.0)
-    areas = [float(weights[(masks & bit) != 0].sum()) for bit in bits]
-    return np.array(areas + [float(weights[masks != 0].sum())])
+    # The area of each mask value in one pass, then of each bit from those (a boolean
+    # selection per bit took 16x as long: 5 s of an 8192^2 run, measured).
+    per_value = np.bincount(np.asarray(masks).astype(np.intp).ravel(), weights=weights.ravel())
+    values = np.arange(per_value.size)
+    areas = [float(per_value[(values & bit) != 0].sum()) for bit in bits]
+    return np.array(areas + [float(per_value[1:].sum())])
 
 
 def out_of_range_shares(areas, mapped_area_m2: float, names=NAMES) -> dict[str, float]:
