@@ -65,16 +65,34 @@ class BellyTable(NamedTuple):
                [1/m], NaN where there is none
     readable   uint8 (DEPTH_NODES, DENSITY_NODES): 1 where the cell from node (i, j) to
                (i + 1, j + 1) is read off the table, 0 where it is solved
-    vehicle    the VehicleParams it was built for
+    vehicle    float64 array: the fields of the VehicleParams it was built for that the
+               belly's share depends on (:func:`vehicle_key`)
     model      ``codes.MODEL_*`` it was built for (the legacy model's table reads nothing)
     sinkage    ``codes.SINKAGE_*`` it was built for
     """
 
     ratio: np.ndarray
     readable: np.ndarray
-    vehicle: tuple
+    vehicle: np.ndarray
     model: int
     sinkage: int
+
+
+def vehicle_key(vehicle) -> np.ndarray:
+    """The fields of a VehicleParams that the belly's share depends on, as a table keeps
+    them (an array: numba's parallel loops take no record nested in a tuple)."""
+    return np.array([vehicle.kind, vehicle.weight_n, vehicle.contact_pressure_kpa,
+                     vehicle.width_m, vehicle.footing_area_m2, vehicle.ground_clearance_m,
+                     vehicle.belly_width_m, vehicle.belly_length_m], np.float64)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _built_for(key, vehicle):
+    """Whether :func:`vehicle_key` ``key`` is that of ``vehicle``."""
+    return (key[0] == vehicle.kind and key[1] == vehicle.weight_n
+            and key[2] == vehicle.contact_pressure_kpa and key[3] == vehicle.width_m
+            and key[4] == vehicle.footing_area_m2 and key[5] == vehicle.ground_clearance_m
+            and key[6] == vehicle.belly_width_m and key[7] == vehicle.belly_length_m)
 
 
 def node_depth(position):
@@ -127,7 +145,7 @@ def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, vehicle, sink
         solves).
     """
     if not (model == MODEL_UPDATED and table.model == model and table.sinkage == sinkage
-            and table.vehicle == vehicle):
+            and _built_for(table.vehicle, vehicle)):
         return np.nan
     p = depth_m / (depth_m + DEPTH_SCALE_M) * (1.0 / _DEPTH_STEP)
     q = (density_kg_m3 - DENSITY_FIRST_KG_M3) * (1.0 / DENSITY_STEP_KG_M3)

@@ -96,6 +96,7 @@ from snowmap.physics.nrmm.belly_table import (
     node_density,
     node_depth,
     tabulated_belly_fraction,
+    vehicle_key,
 )
 from snowmap.physics.nrmm.belly_table import TOLERANCE as BELLY_TABLE_TOLERANCE
 from snowmap.physics.nrmm.resistance import (
@@ -566,8 +567,8 @@ def belly_table(vehicle, model, sinkage) -> BellyTable:
     the same one, so their numbers agree to the bit. The legacy model's (whose tracked
     sinkage steps with pressure) and an unknown code's read nothing."""
     if model == MODEL_UPDATED and sinkage in (SINKAGE_BOUNDED, SINKAGE_UNBOUNDED):
-        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), vehicle, int(model),
-                          int(sinkage))
+        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), vehicle_key(vehicle),
+                          int(model), int(sinkage))
     return unread_belly_table(vehicle, model, sinkage)
 
 
@@ -576,8 +577,8 @@ def unread_belly_table(vehicle, model, sinkage) -> BellyTable:
     """A :class:`.belly_table.BellyTable` with no readable cell (every belly is solved), of
     the same numba type as a built one: the same compiled functions read it."""
     return BellyTable(np.full((DEPTH_NODES, DENSITY_NODES), np.nan),
-                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), vehicle, int(model),
-                      int(sinkage))
+                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), vehicle_key(vehicle),
+                      int(model), int(sinkage))
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
