@@ -70,7 +70,7 @@ def test_the_tabulated_belly_share_is_the_root_searchs(name, sinkage):
         if exact.reason == REASON_GO:
             assert fast.speed_kmh == pytest.approx(exact.speed_kmh, rel=1e-5)
         assert fast.belly_drag_n == pytest.approx(exact.belly_drag_n, rel=1e-3, abs=1.0)
-    # Measured 77-99 % of such columns read (the rest lie by the kinks of f: where the
+    # Measured 78-98 % of such columns read (the rest lie by the kinks of f: where the
     # belly first touches beyond the continued nodes, high-centred, 64 cm): a table that
     # stopped being read would fail here.
     assert total > 300 and read >= 0.75 * total
