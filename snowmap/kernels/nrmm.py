@@ -316,7 +316,8 @@ def _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept):
     clear; tests/test_kernels.py checks every product against the point model).
 
     Scalar: the gear's sinkage is a call, whose pressure-bulb table reads LLVM does not
-    inline (inlined, the loop vectorised, but a map's first compile doubled: measured). The
+    inline (inlined by numba, a map's first compile went from 13 to 28 s CPU for 7 % off a
+    deep pixel: measured). The
     belly stays clear here: :func:`_belly_pass` recomputes the pixels where it is not.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
