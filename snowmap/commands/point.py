@@ -18,7 +18,7 @@ from snowmap.families import load_model
 from snowmap.families.rover import DEFAULT_SNOW as ROVER_SNOW_DEFAULT
 from snowmap.families.rover import rover_table
 from snowmap.physics.nrmm import contact_length, nrmm_point
-from snowmap.physics.nrmm.model import belly_table, unread_belly_table
+from snowmap.physics.nrmm.model import belly_table_for
 from snowmap.physics.nrmm.sinkage import ICE_DENSITY_KG_M3
 from snowmap.physics.nrmm.validity import RANGES, out_of_range_names
 from snowmap.physics.wheel.rover import OUT_NAMES, required_pull, rover_point_on, rover_point_table
@@ -108,10 +108,8 @@ def point_report(args, vehicle) -> dict:
     _check_inputs(args.depth, args.density, args.slope)
     params = vehicle.params
     model, sinkage = MODELS[args.model], SINKAGES[args.sinkage]
-    # The belly table a map of this vehicle reads: the same numbers as its pixel, to the bit
-    # (none built where the gear cannot reach its clearance, as in a map's block).
-    table = (belly_table(params, model, sinkage) if args.depth > params.ground_clearance_m
-             else unread_belly_table(params, model, sinkage))
+    # The belly table a map of this vehicle reads: the same numbers as its pixel, to the bit.
+    table = belly_table_for(params, model, sinkage, args.depth)
     result = nrmm_point(args.depth, args.density, math.radians(args.slope),
                         SURFACES[args.surface], SUBSTRATES[args.substrate], int(args.chains),
                         model, params, sinkage, table)

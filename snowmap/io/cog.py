@@ -167,17 +167,21 @@ def assemble_cog(template: Path, cog: Path, levels: Sequence[Callable[[int, int]
 
 
 def tiles_of(read: Callable[[int, int, int, int], np.ndarray], width: int, height: int,
-             tile: int, dtype, fill) -> Callable[[int, int], np.ndarray]:
+             tile: int, fill) -> Callable[[int, int], np.ndarray]:
     """Tile (row, col) of a ``width`` x ``height`` level from ``read(col_off, row_off,
     w, h)``, padded with ``fill`` to a full ``tile`` x ``tile`` at the edges."""
     def tile_at(row: int, col: int) -> np.ndarray:
         x, y = col * tile, row * tile
-        w, h = min(tile, width - x), min(tile, height - y)
-        values = read(x, y, w, h)
-        if (h, w) == (tile, tile):
-            return values
-        full = np.full((tile, tile), fill, dtype)
-        full[:h, :w] = values
-        return full
+        return full_tile(read(x, y, min(tile, width - x), min(tile, height - y)), tile, fill)
     return tile_at
+
+
+def full_tile(values: np.ndarray, tile: int, fill=0) -> np.ndarray:
+    """``values``, a tile or an edge tile's part of one, as a full ``tile`` x ``tile``
+    tile padded with ``fill`` (TIFF stores edge tiles whole)."""
+    if values.shape == (tile, tile):
+        return values
+    full = np.full((tile, tile), fill, values.dtype)
+    full[:values.shape[0], :values.shape[1]] = values
+    return full
 

@@ -49,7 +49,7 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, tiles_of
+from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, full_tile, tiles_of
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -578,14 +578,7 @@ class OutputSet:
                 or (height % TILE and row + height != self.grid.height):
             return None
         cells = [(y, x) for y in range(0, height, TILE) for x in range(0, width, TILE)]
-        tiles = []
-        for y, x in cells:
-            tile = values[y:y + TILE, x:x + TILE]
-            if tile.shape != (TILE, TILE):  # an edge tile: TIFF stores it whole
-                full = np.zeros((TILE, TILE), values.dtype)
-                full[:tile.shape[0], :tile.shape[1]] = tile
-                tile = full
-            tiles.append(tile)
+        tiles = [full_tile(values[y:y + TILE, x:x + TILE], TILE) for y, x in cells]
         encoded = self._encoders.map(encode_tile, tiles, [self.compress] * len(tiles))
         return list(zip([((row + y) // TILE, (col + x) // TILE) for y, x in cells], encoded))
 
@@ -1091,7 +1084,7 @@ def _level_tiles(ds, band, fd):
     if "COMPRESSION" in ds.tags(ns="IMAGE_STRUCTURE") or ds.block_shapes[band - 1] != (TILE, TILE):
         def read(col, row, width, height):
             return ds.read(band, window=Window(col, row, width, height))
-        return tiles_of(read, ds.width, ds.height, TILE, dtype, 0)
+        return tiles_of(read, ds.width, ds.height, TILE, 0)
     size = TILE * TILE * dtype.itemsize
 
     def raw(row, col):

@@ -41,7 +41,7 @@ from snowmap.kernels.common import NO_CLASSES, VALID_NODATA, is_nodata, run_rows
 from snowmap.physics.nrmm.model import (
     NrmmBase,
     base_inputs_valid,
-    belly_table,
+    belly_table_for,
     gear_sinkage_called,
     nrmm_base,
     nrmm_base_of_valid,
@@ -118,8 +118,7 @@ def nrmm_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, default_s
     # Compiled before the table is built: the build calls the kernel's solver, which the
     # kernel's compile should be the one to compile (under the forced vector width).
     compile_vectorised(kernel, args + (0, 1))
-    if np.any(depth_m > vehicle.ground_clearance_m):  # else no gear reaches its clearance
-        args = args[:9] + (belly_table(vehicle, model, sinkage),) + args[10:]
+    args = args[:9] + (belly_table_for(vehicle, model, sinkage, depth_m),) + args[10:]
     run_rows(kernel, depth_m.shape[0], *args)
 
 

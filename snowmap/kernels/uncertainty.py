@@ -53,7 +53,7 @@ from snowmap.codes import NOGO_NODATA, REASON_GO, SINKAGE_BOUNDED
 from snowmap.errors import UserError
 from snowmap.kernels.nrmm import KEPT_FLAG_FIELDS, KEPT_FLOAT_FIELDS, _base_fields, _base_row, kept_with_chains
 from snowmap.physics.elementary import SQRT_HALF_BITS, _bits, _from_bits, exp
-from snowmap.physics.nrmm.model import belly_table as nrmm_belly_table
+from snowmap.physics.nrmm.model import belly_table, unread_belly_table
 from snowmap.physics.snow import MAX_SNOW_DEPTH_M
 from snowmap.physics.vectorise import compile_vectorised
 from snowmap.physics.wheel.rover import rover_point_tabulated, rover_table_work
@@ -241,13 +241,14 @@ def uncertainty_kernel(depth_m, density_kg_m3, slope_rad, surface, substrate, ma
     sinkage : int   ``codes.SINKAGE_*``, as for the deterministic kernel (whose belly
         table, :func:`~snowmap.physics.nrmm.model.belly_table`, each realisation reads).
     """
-    belly_table = nrmm_belly_table(vehicle, model, sinkage)
     args = (depth_m, density_kg_m3, slope_rad, surface, substrate, mapped, default_surface,
             default_substrate, chains, model, vehicle, row0, col0, seed, cell_px, depth_sd_m,
             depth_rel_sd, density_sd, slope_sd_rad, resistance, traction, network, turn, p_go,
-            percentiles, confidence, p_turn, nogo_counts, sinkage, belly_table)
-    compile_vectorised(_uncertainty_kernel, args)
-    _uncertainty_kernel(*args)
+            percentiles, confidence, p_turn, nogo_counts, sinkage)
+    # Compiled before the table is built, as nrmm_kernel does (the build calls the solver
+    # this compile compiles); drawn depths may pass the clearance anywhere: always built.
+    compile_vectorised(_uncertainty_kernel, args + (unread_belly_table(vehicle, model, sinkage),))
+    _uncertainty_kernel(*args, belly_table(vehicle, model, sinkage))
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -572,6 +572,16 @@ def belly_table(vehicle, model, sinkage) -> BellyTable:
     return unread_belly_table(vehicle, model, sinkage)
 
 
+def belly_table_for(vehicle, model, sinkage, depths_m) -> BellyTable:
+    """:func:`belly_table` where some of ``depths_m`` (snow depths [m], a block or a point)
+    is deeper than the ground clearance, else :func:`unread_belly_table`: the gear sinks
+    less than the snow is deep, so no belly there can touch, and no table is built for it.
+    Maps and ``snowmap point`` choose alike."""
+    if np.any(np.asarray(depths_m) > vehicle.ground_clearance_m):
+        return belly_table(vehicle, model, sinkage)
+    return unread_belly_table(vehicle, model, sinkage)
+
+
 @functools.lru_cache(maxsize=64)
 def unread_belly_table(vehicle, model, sinkage) -> BellyTable:
     """A :class:`.belly_table.BellyTable` with no readable cell (every belly is solved), of
