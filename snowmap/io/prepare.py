@@ -54,7 +54,7 @@ class InputRecipe:
         [rad] and the ``surface`` and ``substrate`` int8 codes (``CLASS_ABSENT`` where no
         class raster gives one).
         """
-        depth_m = np.asarray(depth, np.float64) * DEPTH_UNITS[self.depth_unit]
+        depth_m = _in_unit(depth, DEPTH_UNITS[self.depth_unit])
         absent = np.full(depth_m.shape, CLASS_ABSENT, np.int8)
         out = {"depth_m": depth_m, "slope_rad": np.asarray(slope_rad, np.float64),
                "surface": absent if surface is None else surface,
@@ -63,12 +63,19 @@ class InputRecipe:
             out["density_kg_m3"] = np.empty_like(depth_m)
             sturm_density_kernel(depth_m, self.sturm_day, self.sturm_class, out["density_kg_m3"])
         elif density is not None:
-            out["density_kg_m3"] = np.asarray(density, np.float64) * DENSITY_UNITS[self.density_unit]
+            out["density_kg_m3"] = _in_unit(density, DENSITY_UNITS[self.density_unit])
         elif swe is not None:
             out["density_kg_m3"] = np.empty_like(depth_m)
             swe_kg_m2 = np.ascontiguousarray(swe, np.float64) * SWE_UNITS[self.swe_unit]
             swe_density_kernel(swe_kg_m2, depth_m, out["density_kg_m3"])
         return out
+
+
+def _in_unit(values, factor: float) -> np.ndarray:
+    """``values`` times ``factor`` as float64; not copied when in SI already (a window's
+    arrays are read-only to the kernels, and a copy of each costs its fresh pages)."""
+    values = np.asarray(values, np.float64)
+    return values if factor == 1.0 else values * factor
 
 
 def slope_from_dem(dem_with_halo, crs, transform, row_off: int) -> np.ndarray:

@@ -27,7 +27,7 @@ import rasterio
 from pyproj import CRS as ProjCRS
 from rasterio._err import CPLE_BaseError
 from rasterio.crs import CRS
-from rasterio.enums import Resampling
+from rasterio.enums import MaskFlags, Resampling
 from rasterio.errors import NotGeoreferencedWarning, RasterioError, RasterioIOError
 from rasterio.transform import Affine, array_bounds
 from rasterio.vrt import WarpedVRT
@@ -383,10 +383,20 @@ class SceneReader:
         r0, c0 = max(row0 - 1, 0), max(col0 - 1, 0)
         r1 = min(row0 + shape[0] + 1, self.grid.height)
         c1 = min(col0 + shape[1] + 1, self.grid.width)
-        z = _read_float(self._dem, Window(c0, r0, c1 - c0, r1 - r0))
-        pad = ((1 - (row0 - r0), row0 + shape[0] + 1 - r1),
-               (1 - (col0 - c0), col0 + shape[1] + 1 - c1))
-        return np.pad(z, pad, mode="edge")
+        z = np.empty((shape[0] + 2, shape[1] + 2))
+        top, left = 1 - (row0 - r0), 1 - (col0 - c0)  # 1 where the halo is off the raster
+        z[top:top + r1 - r0, left:left + c1 - c0] = _read_float(
+            self._dem, Window(c0, r0, c1 - c0, r1 - r0))
+        # Edge-replicated where the halo leaves the raster (rows first, then whole columns).
+        if top:
+            z[0] = z[1]
+        if top + r1 - r0 < z.shape[0]:
+            z[-1] = z[-2]
+        if left:
+            z[:, 0] = z[:, 1]
+        if left + c1 - c0 < z.shape[1]:
+            z[:, -1] = z[:, -2]
+        return z
 
 
 def _sample(role, path, ds) -> np.ndarray:
@@ -544,7 +554,16 @@ def _read_window(inp, window) -> np.ndarray:
         # The warped VRT already writes its nodata (NaN or CLASS_ABSENT) for the source's
         # nodata and outside it; a masked read would warp every window twice.
         return inp.source.read(1, window=window, out_dtype=np.float64)
-    masked = inp.source.read(1, window=window, masked=True)
+    ds = inp.source
+    if list(ds.mask_flag_enums[0]) == [MaskFlags.nodata]:
+        # GDAL's nodata mask is the pixels equal to the nodata value in the band's type:
+        # the same comparison here, without a second read of the window through the mask.
+        values = ds.read(1, window=window)
+        nodata = values.dtype.type(ds.nodata) if values.dtype.kind == "f" else ds.nodata
+        out = values.astype(np.float64)
+        out[values == nodata] = np.nan
+        return out
+    masked = ds.read(1, window=window, masked=True)
     return np.ma.filled(masked.astype(np.float64), np.nan)
 
 
