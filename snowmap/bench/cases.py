@@ -417,6 +417,36 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
     return seconds, spent
 
 
+# The phases of a run that figure 2 shows: (key, label), in order; each ends at the mark
+# of its key and starts at the previous one's (run_phases.py sets the marks).
+RUN_PHASES = (("run", "start-up: interpreter, imports, scenario, matplotlib"),
+              ("inputs open", "opening and checking the inputs"),
+              ("first window", "the first window (the kernels loaded from numba's cache)"),
+              ("windows", "the other windows: reading, kernels, tiles encoded, summary"),
+              ("fig5 start", "the summary document"),
+              ("fig5", "Fig. 5"),
+              ("commit", "the run's other documents (report, QGIS project, STAC item)"),
+              ("committed", "the commit: waiting for the COGs, their checks, fsync, links"),
+              ("end", "printing the summary, exit"))
+
+
+def run_phases(scenario: Path, output: Path, marks: Path) -> dict[str, float]:
+    """One `snowmap run` in a process of its own, timed phase by phase: {key: seconds}
+    for the keys of :data:`RUN_PHASES`, and ``total`` (the whole process, exit included)."""
+    shutil.rmtree(output, ignore_errors=True)
+    child = run_child([sys.executable, "-m", "snowmap.bench.run_phases", marks, "run",
+                       scenario, "--overwrite", "--quiet"])
+    at = json.loads(marks.read_text())
+    marks.unlink()
+    phases, previous = {}, 0.0
+    for key, _ in RUN_PHASES:
+        phases[key] = at[key] - previous
+        previous = at[key]
+    phases["end"] += child.seconds - at["end"]  # the interpreter's exit
+    phases["total"] = child.seconds
+    return phases
+
+
 def read_and_compute(scenario_path: Path, compute: bool) -> float:
     """Seconds to read every window through the run's reader (slope included) and, if
     ``compute``, to run the kernels on it: the block engine's loop without any writing."""
@@ -451,11 +481,12 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         shutil.rmtree(work / "floor-out", ignore_errors=True)
         shutil.rmtree(work / "raw-out", ignore_errors=True)
         computing = read_and_compute(scenario, compute=True)
+        phases = run_phases(scenario, output, work / "phases.json")
         best = min(r.seconds for r in runs)
         rows[side] = dict(run=best, runs=[r.seconds for r in runs], floor=min(floors),
                           floors=floors, raw=min(raws), raws=raws, computing=computing,
                           steps=breakdowns[floors.index(min(floors))],
-                          products=products)
+                          products=products, phases=phases)
     side = E2E_SIDES[-1]
     scenario, _ = scenes[side]
     dask_runs = {options: run_map(scenario, work / "dask-out", "--out", work / "dask-out", *options)
@@ -488,6 +519,16 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         *[f"| {s} x {s} | {r['run']:.1f} | {r['raw']:.1f} | {r['floor']:.1f} | "
           f"**{r['run'] / r['raw']:.2f}x** | {r['run'] / r['floor']:.2f}x | {r['computing']:.1f} |"
           for s, r in rows.items()],
+        "",
+        "Where the run's time goes (one more run of each, wall time of each phase in the "
+        "order they run, from `python -m snowmap.bench.run_phases`):",
+        "",
+        "| phase | " + " | ".join(f"{s}^2 [s]" for s in rows) + " |",
+        "|---|" + "---|" * len(rows),
+        *[f"| {label} | " + " | ".join(f"{r['phases'][key]:.2f}" for r in rows.values()) + " |"
+          for key, label in RUN_PHASES],
+        "| the whole process | " + " | ".join(f"{r['phases']['total']:.2f}" for r in rows.values())
+        + " |",
         "",
         "Where the OutputSet floor's time goes (its best run; the products are finished "
         f"{COG_CONVERSIONS_NOTE}, so the steps are seconds summed over those threads):",
