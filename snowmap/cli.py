@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
 import logging
 import os
@@ -155,10 +156,17 @@ def _show_warning(message, category, filename, lineno, file=None, line=None, _de
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``snowmap`` command; ``argv`` None: this process's own command line."""
     warnings.showwarning = _show_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_logging(args.verbose)
+    whole_process = argv is None
+    if whole_process:
+        # The imports' objects (numba's and matplotlib's, hundreds of thousands) live until
+        # the process ends: frozen, the cyclic collector no longer walks them during the
+        # run; and nothing is left to collect at the exit, which took 0.5-0.8 s on a map.
+        gc.freeze()
     try:
         with _stop_signals_interrupt():
             return int(args.func(args) or 0)
@@ -176,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
         # Point stdout at devnull so the interpreter's final flush does not fail again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        if whole_process:
+            gc.freeze()
 
 
 if __name__ == "__main__":
