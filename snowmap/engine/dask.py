@@ -48,6 +48,7 @@ import uuid
 import numba
 
 from snowmap.engine.job import Job
+from snowmap.engine.memory import reuse_freed_memory
 from snowmap.errors import UserError
 from snowmap.io.read import open_scene
 from snowmap.scenario import Scenario, ScenarioError, scheduler_problem
@@ -136,6 +137,7 @@ def compute_window(job: Job, scenario: Scenario, window, run: str) -> dict:
     The numba kernels run on one thread: dask already runs one task per worker thread.
     """
     numba.set_num_threads(1)
+    reuse_freed_memory()  # a worker is a process of its own (engine/memory.py)
     return job.compute(_reader(scenario, run).read(window))
 
 
