@@ -146,6 +146,17 @@ def test_the_float_predictor_is_tiffs():
     assert cog.float_predictor(row).tolist() == [[0x3F, 0x01, 0x40, 0x80, 0x00, 0x00, 0x00, 0x00]]
 
 
+def test_the_float32_word_predictor_is_the_byte_predictor():
+    # float32 tiles take the word path; it must give the byte gather's bytes for any values.
+    rng = np.random.default_rng(7)
+    tile = rng.normal(0, 1e3, (37, 53)).astype(np.float32)
+    tile[::5, ::3] = np.nan
+    tile[1, :4] = [np.inf, -np.inf, 0.0, -0.0]
+    by_bytes = np.empty((37, 53 * 4), np.uint8)
+    cog._float_predictor(tile.view(np.uint8).reshape(37, 53, 4), by_bytes)
+    assert np.array_equal(cog.float_predictor(tile), by_bytes)
+
+
 def test_a_template_with_tiles_is_refused(tmp_path, both):
     with pytest.raises(ValueError, match="not a header alone"):
         cog.assemble_cog(both[1] / "speed.tif", tmp_path / "x.tif", [None] * 3, "zstd")
