@@ -110,27 +110,36 @@ def test_each_range_the_map_leaves_is_listed_on_the_panel(tmp_path, monkeypatch)
     assert "mr_axles" not in inset[0]
 
 
-def test_a_large_mask_is_hatched_in_cells_that_miss_no_pixel():
+def test_the_hatch_covers_exactly_the_masked_pixels():
+    # _hatch draws one rectangle per run of masked pixels in a row (it was a contour of
+    # the mask, decimated to HATCH_MAX_CELLS cells; the preview is now at most
+    # PREVIEW_MAX_PIXELS a side, about a panel's pixels).
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import PathPatch
+
     from snowmap.plots import maps
 
-    class Axes:  # records what would be contoured
-        def contourf(self, x, y, grid, **_):
-            self.x, self.y, self.grid = x, y, grid
-
-        def set_xlim(self, *_):
-            pass
-
-        set_ylim = set_xlim
-
     p = preview()
-    side = 3 * maps.HATCH_MAX_CELLS + 1  # cells of 4 x 4 pixels, the last one short
-    mask = np.zeros((side, side), bool)
-    mask[5, 6] = True  # off the cells' corners: a stride would drop it
-    mask[-1, -1] = True  # in the short last cell
-    ax = Axes()
+    rng = np.random.default_rng(3)
+    mask = rng.random((60, 80)) < 0.4
+    mask[:, 0] = mask[:, -1] = True  # runs touching both map edges
+    fig, ax = plt.subplots()
     maps._hatch(ax, p, mask)
-    inner = ax.grid[1:-1:2, 1:-1:2]  # one value per cell
-    assert inner.shape == (-(-side // 4),) * 2
-    assert inner[5 // 4, 6 // 4] == 1 and inner[-1, -1] == 1 and inner.sum() == 2
-    t = p.grid.transform  # the last cell ends at the mask's edge
-    assert ax.x[-1] == pytest.approx(t.c + t.a * p.step * side)
+    (patch,) = [a for a in ax.get_children() if isinstance(a, PathPatch)]
+    assert patch.get_hatch() == maps.HATCH
+    t = p.grid.transform
+    rows, cols = np.mgrid[0:60, 0:80]
+    centres = np.column_stack([t.c + t.a * p.step * (cols.ravel() + 0.5),
+                               t.f + t.e * p.step * (rows.ravel() + 0.5)])
+    inside = patch.get_path().contains_points(centres).reshape(mask.shape)
+    plt.close(fig)
+    assert (inside == mask).all()
+
+
+def test_previews_are_decimated_to_about_a_panel():
+    from snowmap.plots import maps
+
+    grid = Grid(CRS.from_epsg(32611), from_origin(320000.0, 4160000.0, 1.0, 1.0), 8192, 4096)
+    p = Preview(grid, ("chains",))
+    assert p.step == 14 and p.nogo["chains"].shape == (293, 586)
+    assert max(p.nogo["chains"].shape) <= maps.PREVIEW_MAX_PIXELS

@@ -31,9 +31,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap, Normalize  # noqa: E402
+from matplotlib.patches import Patch, PathPatch  # noqa: E402
+from matplotlib.path import Path as MplPath  # noqa: E402
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar  # noqa: E402
+from PIL import Image  # noqa: E402
+from PIL.PngImagePlugin import PngInfo  # noqa: E402
 
 from snowmap.catalogue import SCENARIO_LABELS, output_name  # noqa: E402
 from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO, REASON_BELLY, REASON_TORQUE, REASON_TRACTION  # noqa: E402
@@ -46,10 +51,10 @@ REASON_LABELS = {REASON_TRACTION: "NOGO: traction (pull < resistance)",
                  REASON_BELLY: "NOGO: belly (on the snow)",
                  REASON_TORQUE: "NOGO: torque (motors too weak)"}
 HATCH = "//"
-# The hatched mask is decimated to at most this many cells a side, about a panel's width
-# in screen pixels at DPI: the contour of a preview-sized noisy mask (1200 px) held about
-# 150 MB per panel while drawn, the largest share of a run's peak memory (measured).
-HATCH_MAX_CELLS = 600
+# The preview's long side at most, a little more than a panel's side in pixels (the
+# two-panel figure's are 505 px at DPI): drawn with nearest-neighbour resampling, a finer
+# preview shows no more and cost 3x as much to resample (1200 px: 1 s of a run).
+PREVIEW_MAX_PIXELS = 600
 DPI = 110
 TITLE_PT = 12
 
@@ -81,7 +86,7 @@ class Preview:
     """Nearest-neighbour decimation of the speed, NOGO, reason and validity bands, filled
     block by block."""
 
-    def __init__(self, grid, scenarios, max_pixels: int = 1200):
+    def __init__(self, grid, scenarios, max_pixels: int = PREVIEW_MAX_PIXELS):
         self.grid = grid
         self.step = max(1, math.ceil(max(grid.width, grid.height) / max_pixels))
         shape = (math.ceil(grid.height / self.step), math.ceil(grid.width / self.step))
@@ -127,28 +132,32 @@ def plot_fig5(preview: Preview, out_png: Path, title: str, date: str | None = No
     """
     colours = PALETTES[palette]
     scenarios = list(preview.speed)
-    go_speeds = {s: np.ma.masked_where(preview.nogo[s] != NOGO_GO, preview.speed[s])
-                 for s in scenarios}
-    vmax = max([float(v.max()) for v in go_speeds.values() if v.count()] or [1.0])
+    go_speeds = [preview.speed[s][preview.nogo[s] == NOGO_GO] for s in scenarios]
+    vmax = max([float(v.max()) for v in go_speeds if v.size] or [1.0])
     crs = preview.grid.crs
     geographic = crs is not None and crs.is_geographic
     width_in = 6.4 * len(scenarios)
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(width_in, 6.9), squeeze=False,
-                             constrained_layout=True)
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(width_in, 6.9), dpi=DPI,
+                             squeeze=False, constrained_layout=True)
     codes = sorted(colours.reasons)
     reason_cmap = ListedColormap([colours.reasons[c] for c in codes])
     reason_norm = BoundaryNorm([c - 0.5 for c in codes] + [codes[-1] + 0.5], len(codes))
+    speeds = ScalarMappable(Normalize(0.0, vmax), colours.speed)
+    # One lookup table for a panel's one RGBA image: the speed colours, then a colour per
+    # reason code, then transparent (the white axes show through).
+    lut = np.concatenate([colours.speed(np.arange(colours.speed.N), bytes=True),
+                          np.zeros((257, 4), np.uint8)])
+    for c in codes:
+        lut[colours.speed.N + c] = reason_cmap(reason_norm(c), bytes=True)
     present = {REASON_TRACTION}
-    image = None
     extrapolated_any = False
     for ax, s in zip(axes[0], scenarios):
         nogo, reason = preview.nogo[s], preview.reason[s]
         stopped = (nogo == NOGO_NOGO) & np.isin(reason, codes)
         present |= {int(c) for c in np.unique(reason[stopped])}
-        ax.imshow(np.ma.masked_where(~stopped, reason), cmap=reason_cmap, norm=reason_norm,
+        ax.imshow(lut[_lut_index(preview.speed[s], nogo, reason, stopped, vmax,
+                                 colours.speed.N)],
                   extent=preview.extent, interpolation="nearest")
-        image = ax.imshow(go_speeds[s], cmap=colours.speed, vmin=0, vmax=vmax,
-                          extent=preview.extent, interpolation="nearest")
         mapped = nogo != NOGO_NODATA
         outside = mapped & (preview.valid_range[s] == 1)
         if outside.any():
@@ -183,7 +192,7 @@ def plot_fig5(preview: Preview, out_png: Path, title: str, date: str | None = No
         ax.set_aspect(ground_aspect(crs, preview.extent))
         _scale_bar(ax, preview)
         _north_arrow(ax)
-    bar = fig.colorbar(image, ax=axes[0].tolist(), shrink=0.8, label="GO speed [km/h]")
+    bar = fig.colorbar(speeds, ax=axes[0].tolist(), shrink=0.8, label="GO speed [km/h]")
     bar.ax.tick_params(labelsize=9)
     handles = [Patch(facecolor=colours.reasons[c], edgecolor="none", label=REASON_LABELS[c])
                for c in codes if c in present]
@@ -195,9 +204,37 @@ def plot_fig5(preview: Preview, out_png: Path, title: str, date: str | None = No
                ncol=min(len(handles), 2 if len(scenarios) == 1 else 3))
     fig.get_layout_engine().set(h_pad=0.08)
     fig.suptitle(wrapped_title(title, date, crs, width_in), fontsize=TITLE_PT)
-    fig.savefig(out_png, dpi=DPI)
+    _save_png(fig, out_png)
     plt.close(fig)
     return out_png
+
+
+def _save_png(fig, out_png) -> None:
+    """One draw of ``fig`` (made at :data:`DPI`, opaque) into an RGB PNG. ``savefig`` draws
+    a figure with a layout engine twice, the first time for the layout alone, and makes
+    every image both times; a canvas draw lays it out once, then draws. zlib level 3 and
+    no alpha channel: half the encoding time of savefig's RGBA at level 6, and a smaller
+    file (measured on a 4096^2 run's figure)."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    info = PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).save(
+        out_png, format="png", compress_level=3, dpi=(DPI, DPI), pnginfo=info)
+
+
+def _lut_index(speed, nogo, reason, stopped, vmax, n) -> np.ndarray:
+    """Per pixel, its row of :func:`plot_fig5`'s lookup table: a GO pixel's speed bin as
+    a colormap of ``n`` colours bins it on [0, ``vmax``], ``n`` + code for a NOGO pixel of
+    a drawn reason, ``n`` + 256 (transparent) otherwise (nodata, a GO pixel without speed)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # As Normalize and the colormap bin; a map whose GO speeds are all 0: the first.
+        bins = np.clip(speed / np.float32(vmax) * n if vmax > 0 else 0 * speed, 0, n - 1)
+        go = (nogo == NOGO_GO) & np.isfinite(speed)
+    index = np.full(nogo.shape, n + 256, np.intp)
+    index[go] = bins[go].astype(np.intp)
+    index[stopped] = n + reason[stopped].astype(np.intp)
+    return index
 
 
 def ground_aspect(crs, extent) -> float:
@@ -219,29 +256,24 @@ def wrapped_title(title: str, date: str | None, crs, width_in: float) -> str:
 
 
 def _hatch(ax, preview, mask) -> None:
-    """Hatch the pixels of ``mask`` (a contour of the 0/1 array at 0.5 along the pixel
-    borders); where the mask is more than :data:`HATCH_MAX_CELLS` a side, in cells of
-    ``k`` x ``k`` pixels, hatched where any of their pixels is (none is left out)."""
-    x0, x1, y0, y1 = preview.extent
-    height, width = mask.shape
-    k = max(1, math.ceil(max(mask.shape) / HATCH_MAX_CELLS))
-    rows, cols = -(-height // k), -(-width // k)
-    cells = np.zeros((rows * k, cols * k), bool)
-    cells[:height, :width] = mask
-    mask = cells.reshape(rows, k, cols, k).any(axis=(1, 3))
+    """Hatch the pixels of ``mask``: one path of a rectangle per run of hatched pixels in
+    a row, along the pixel borders (the contour of the mask this replaced drew the same
+    pixels, cost 15x as long to build and held ~150 MB for a 1200 px noisy mask)."""
+    edges = np.diff(np.pad(mask.astype(np.int8), ((0, 0), (1, 1))), axis=1)
+    rows, starts = np.nonzero(edges == 1)
+    ends = np.nonzero(edges == -1)[1]
     t = preview.grid.transform
-    # Cell edges (the last cell ends at the map's edge), padded by a cell of False, so the
-    # contour follows the cell borders.
-    xs = t.c + t.a * preview.step * np.minimum(np.arange(cols + 1) * k, width)
-    ys = t.f + t.e * preview.step * np.minimum(np.arange(rows + 1) * k, height)
-    grid = np.zeros((2 * rows + 2, 2 * cols + 2))
-    grid[1:-1, 1:-1] = np.repeat(np.repeat(mask, 2, axis=0), 2, axis=1)
-    gx = np.concatenate([[xs[0]], np.repeat(xs, 2)[1:-1], [xs[-1]]])
-    gy = np.concatenate([[ys[0]], np.repeat(ys, 2)[1:-1], [ys[-1]]])
+    x0, x1 = t.c + t.a * preview.step * starts, t.c + t.a * preview.step * ends
+    y0, y1 = t.f + t.e * preview.step * rows, t.f + t.e * preview.step * (rows + 1)
+    corners = np.stack([np.stack(xy, axis=-1) for xy in
+                        ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0))], axis=1)
+    codes = np.tile(np.array([MplPath.MOVETO, MplPath.LINETO, MplPath.LINETO, MplPath.LINETO,
+                              MplPath.CLOSEPOLY], MplPath.code_type), rows.size)
     with plt.rc_context({"hatch.color": "#444444", "hatch.linewidth": 0.5}):
-        ax.contourf(gx, gy, grid, levels=[0.5, 1.5], colors="none", hatches=[HATCH])
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
+        # add_artist, not add_patch: the axes' limits are the map's, and add_patch walks
+        # every vertex in Python to update them.
+        ax.add_artist(PathPatch(MplPath(corners.reshape(-1, 2), codes), facecolor="none",
+                                edgecolor="none", hatch=HATCH, transform=ax.transData))
 
 
 def _scale_bar(ax, preview) -> None:
