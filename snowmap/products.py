@@ -13,16 +13,20 @@ import dataclasses
 import numpy as np
 
 from snowmap.codes import (
-    NOGO_GO,
     NOGO_NODATA,
-    NOGO_NOGO,
     NRMM_REASONS,
     REASON_GO,
     REASON_INVALID,
     REASON_NODATA,
     REASONS,
 )
-from snowmap.kernels.summary import comparison_kernel, summary_kernel, uncertainty_summary_kernel, weighted_sum_kernel
+from snowmap.kernels.summary import (
+    comparison_kernel,
+    row_areas_where_kernel,
+    summary_kernel,
+    uncertainty_summary_kernel,
+    weighted_sum_kernel,
+)
 from snowmap.physics.nrmm.validity import out_of_range_areas, out_of_range_shares
 
 SPEED_BIN_KMH = 0.01
@@ -78,12 +82,10 @@ class ScenarioSummary:
                                                   tuple(b for b, _ in self.validity_bits))
             self.outside_by_range = True
         elif "valid_range" in block:
-            outside = mapped & (block["valid_range"] == 1)
-            self.outside_m2[-1] += float(np.broadcast_to(row_area[:, None], nogo.shape)[outside].sum())
+            self.outside_m2[-1] += _area_where(block["valid_range"], nogo, row_area, True)
         if "bulldozing_nogo" in block:
-            hangs = block["bulldozing_nogo"] == 1
-            self.bulldozing_nogo_m2 = (self.bulldozing_nogo_m2 or 0.0) + float(
-                np.broadcast_to(row_area[:, None], nogo.shape)[hangs].sum())
+            self.bulldozing_nogo_m2 = (self.bulldozing_nogo_m2 or 0.0) + _area_where(
+                block["bulldozing_nogo"], nogo, row_area, False)
 
     def median_go_speed(self) -> float | None:
         n = int(self.speed_hist.sum())
@@ -144,16 +146,18 @@ class ChainComparison:
 
     def add(self, nochains: dict, chains: dict, pixel_area_m2: np.ndarray) -> None:
         """Add the two scenarios' finished blocks of one window."""
-        comparison_kernel(nochains["nogo"], nochains["speed"], chains["nogo"], chains["speed"],
-                          _row_area(pixel_area_m2, nochains["nogo"].shape), self.sums)
-        go_before, go_after = nochains["nogo"] == NOGO_GO, chains["nogo"] == NOGO_GO
-        both = go_before & go_after
-        newly = (nochains["nogo"] == NOGO_NOGO) & go_after
-        self.both_pixels += int(both.sum())
-        self.both_speed_sum["nochains"] += float(nochains["speed"][both].sum(dtype=np.float64))
-        self.both_speed_sum["chains"] += float(chains["speed"][both].sum(dtype=np.float64))
-        self.newly_go_pixels += int(newly.sum())
-        self.newly_go_speed_sum += float(chains["speed"][newly].sum(dtype=np.float64))
+        size = nochains["nogo"].size
+        both_without, both_with, newly_with = (np.empty(size, np.float32) for _ in range(3))
+        both, newly = comparison_kernel(
+            nochains["nogo"], nochains["speed"], chains["nogo"], chains["speed"],
+            _row_area(pixel_area_m2, nochains["nogo"].shape), self.sums,
+            both_without, both_with, newly_with)
+        # numpy sums the gathered speeds, as it summed the boolean selections they replace.
+        self.both_pixels += both
+        self.both_speed_sum["nochains"] += float(both_without[:both].sum(dtype=np.float64))
+        self.both_speed_sum["chains"] += float(both_with[:both].sum(dtype=np.float64))
+        self.newly_go_pixels += newly
+        self.newly_go_speed_sum += float(newly_with[:newly].sum(dtype=np.float64))
 
     def as_dict(self) -> dict:
         both, gain, gained, lost = self.sums
@@ -169,6 +173,15 @@ class ChainComparison:
 
 def _row_area(pixel_area_m2, shape) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(pixel_area_m2, shape)[:, 0], np.float64)
+
+
+def _area_where(band, nogo, row_area, mapped_only) -> float:
+    """Area [m^2] of the pixels where ``band`` is 1 (and, with ``mapped_only``, ``nogo``
+    is not nodata): their areas gathered in one pass, then summed by numpy (a boolean
+    selection of the broadcast areas costs a pass per step)."""
+    areas = np.empty(band.size)
+    n = row_areas_where_kernel(band, 1, nogo, mapped_only, row_area, areas)
+    return float(areas[:n].sum())
 
 
 def nogo_reduction_percent(nochains: dict, chains: dict) -> float | None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from snowmap.codes import NOGO_GO, NOGO_NOGO
+from snowmap.codes import NOGO_GO, NOGO_NODATA, NOGO_NOGO
 
 
 @njit(cache=True, nogil=True)
@@ -56,8 +56,10 @@ def summary_kernel(nogo, reason, speed, row_area_m2, speed_bin_kmh, pixels, area
 
 
 @njit(cache=True, nogil=True)
-def comparison_kernel(nogo_without, speed_without, nogo_with, speed_with, row_area_m2, sums):
-    """Accumulate the counters of :class:`snowmap.products.ChainComparison` over a block.
+def comparison_kernel(nogo_without, speed_without, nogo_with, speed_with, row_area_m2, sums,
+                      both_without, both_with, newly_with):
+    """Accumulate the counters of :class:`snowmap.products.ChainComparison` over a block,
+    and gather the speeds its means are summed from.
 
     Parameters
     ----------
@@ -69,8 +71,18 @@ def comparison_kernel(nogo_without, speed_without, nogo_with, speed_with, row_ar
     sums : float64 array of 4
         Added to in place: pixels GO in both scenarios, the sum of their speed gains
         [km/h], the area NOGO without and GO with chains [m^2], and the reverse [m^2].
+    both_without, both_with, newly_with : 1-D float32 arrays of the block's size
+        Filled with the speeds without and with chains of the pixels GO in both, and with
+        chains of the pixels newly GO, in the block's order [km/h].
+
+    Returns
+    -------
+    (int, int)
+        Pixels GO in both and pixels newly GO in the block (the filled lengths).
     """
     ny, nx = nogo_without.shape
+    both = 0
+    newly = 0
     for i in range(ny):
         a = row_area_m2[i]
         for j in range(nx):
@@ -78,10 +90,32 @@ def comparison_kernel(nogo_without, speed_without, nogo_with, speed_with, row_ar
             if before == NOGO_GO and after == NOGO_GO:
                 sums[0] += 1.0
                 sums[1] += np.float64(speed_with[i, j]) - np.float64(speed_without[i, j])
+                both_without[both] = speed_without[i, j]
+                both_with[both] = speed_with[i, j]
+                both += 1
             elif before == NOGO_NOGO and after == NOGO_GO:
                 sums[2] += a
+                newly_with[newly] = speed_with[i, j]
+                newly += 1
             elif before == NOGO_GO and after == NOGO_NOGO:
                 sums[3] += a
+    return both, newly
+
+
+@njit(cache=True, nogil=True)
+def row_areas_where_kernel(band, value, nogo, mapped_only, row_area_m2, out):
+    """Gather into ``out`` the pixel area [m^2] of each pixel where ``band == value``
+    (and, with ``mapped_only``, ``nogo`` is not nodata), in the block's order; return how
+    many. Summed by numpy, they give the sum of a boolean selection of the areas."""
+    ny, nx = band.shape
+    k = 0
+    for i in range(ny):
+        a = row_area_m2[i]
+        for j in range(nx):
+            if band[i, j] == value and not (mapped_only and nogo[i, j] == NOGO_NODATA):
+                out[k] = a
+                k += 1
+    return k
 
 
 @njit(cache=True, nogil=True)

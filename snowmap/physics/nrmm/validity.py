@@ -122,7 +122,7 @@ def out_of_range_areas(masks, mapped, row_area_m2, bits=_BIT_VALUES) -> np.ndarr
 
     Parameters
     ----------
-    masks : 2-D integer array
+    masks : 2-D unsigned integer array
         ``NrmmResult.out_of_range`` per pixel (what :func:`out_of_range_mask` returned).
     mapped : 2-D bool array
         Pixels with a GO or NOGO verdict (not nodata).
@@ -139,13 +139,29 @@ def out_of_range_areas(masks, mapped, row_area_m2, bits=_BIT_VALUES) -> np.ndarr
         them. Summed over the blocks of a map and divided by its mapped area, they are the
         shares a summary reports (:func:`out_of_range_shares`).
     """
-    weights = np.where(mapped, np.asarray(row_area_m2, np.float64)[:, None], 0.0)
+    masks, mapped = np.asarray(masks), np.asarray(mapped, bool)
+    row_area = np.ascontiguousarray(np.broadcast_to(np.asarray(row_area_m2, np.float64),
+                                                    masks.shape[:1]))
     # The area of each mask value in one pass, then of each bit from those (a boolean
-    # selection per bit took 16x as long: 5 s of an 8192^2 run, measured).
-    per_value = np.bincount(np.asarray(masks).astype(np.intp).ravel(), weights=weights.ravel())
+    # selection per bit took 16x as long: 5 s of an 8192^2 run; a bincount weighted by
+    # np.where(mapped, area, 0) 10x as long: 15 ms a Mpx; measured). Added pixel by pixel
+    # in the block's order, as bincount adds them, so the sums are the same to the bit.
+    per_value = np.zeros(int(masks.max()) + 1 if masks.size else 1)
+    _mapped_area_per_value(masks, mapped, row_area, per_value)
     values = np.arange(per_value.size)
     areas = [float(per_value[(values & bit) != 0].sum()) for bit in bits]
     return np.array(areas + [float(per_value[1:].sum())])
+
+
+@njit(cache=True, nogil=True)
+def _mapped_area_per_value(masks, mapped, row_area_m2, per_value):
+    # per_value[mask] += the pixel's area, for each mapped pixel in C order.
+    ny, nx = masks.shape
+    for i in range(ny):
+        a = row_area_m2[i]
+        for j in range(nx):
+            if mapped[i, j]:
+                per_value[masks[i, j]] += a
 
 
 def out_of_range_shares(areas, mapped_area_m2: float, names=NAMES) -> dict[str, float]:
