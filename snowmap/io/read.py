@@ -59,9 +59,15 @@ SWE_M_MEDIAN_MAX = 10.0       # a median of 10 m of water equivalent is a SWE in
 SWE_MM_MAX_MIN = 1.0          # a SWE in mm that never reaches 1 mm is in m
 
 # The checks read a whole file up to SAMPLE_SIDE^2 pixels; a larger one through its
-# overviews (decimated to SAMPLE_SIDE a side) or, without overviews, SAMPLE_BLOCKS^2 of
-# its blocks spread evenly over the file, each thinned to about SAMPLE_SIDE^2 /
-# SAMPLE_BLOCKS^2 pixels: a bounded read and a ~1 Mpx sample whatever the file's size.
+# overviews (decimated to SAMPLE_SIDE a side) or, without overviews, as many of its whole
+# blocks as decode about SAMPLE_SIDE^2 pixels (at most SAMPLE_BLOCKS a side, at the
+# centres of equal bands of the file, clear of its edges' nodata collars), thinned to
+# about SAMPLE_SIDE^2 values when a single block is larger. A bound on pixels decoded,
+# not blocks: 8 x 8 blocks of 512 px were every block of a 4096^2 input (0.75 s of a
+# run for three inputs). ~1 Mpx is enough: each unit rule compares the sample's
+# percentile, median or largest value with a bound a factor 10 to 1000 from what the
+# other unit gives, and the all-nodata check looks at every block before it refuses a
+# file whose sample has no valid pixel.
 SAMPLE_SIDE = 1024
 SAMPLE_BLOCKS = 8
 
@@ -416,13 +422,14 @@ def _sample_values(role, path, ds) -> np.ndarray:
         values = _valid(ds.read(1, out_shape=shape, masked=True))
     else:
         block_h, block_w = ds.block_shapes[0]
-        rows = np.unique(np.linspace(0, (ds.height - 1) // block_h, SAMPLE_BLOCKS).round())
-        cols = np.unique(np.linspace(0, (ds.width - 1) // block_w, SAMPLE_BLOCKS).round())
-        thin = max(1, math.ceil(math.sqrt(block_h * block_w) * SAMPLE_BLOCKS / SAMPLE_SIDE))
+        rows, cols = _sample_blocks(-(-ds.height // block_h), -(-ds.width // block_w),
+                                    block_h * block_w)
+        thin = max(1, math.ceil(math.sqrt(len(rows) * len(cols) * block_h * block_w)
+                                / SAMPLE_SIDE))
         values = np.concatenate([
             _valid(ds.read(1, masked=True, window=Window(
-                int(c) * block_w, int(r) * block_h, min(block_w, ds.width - int(c) * block_w),
-                min(block_h, ds.height - int(r) * block_h)))[::thin, ::thin])
+                c * block_w, r * block_h, min(block_w, ds.width - c * block_w),
+                min(block_h, ds.height - r * block_h)))[::thin, ::thin])
             for r in rows for c in cols])
     if values.size == 0:
         # The sample can miss every valid pixel of a sparse raster: look block by block.
@@ -431,6 +438,19 @@ def _sample_values(role, path, ds) -> np.ndarray:
             if values.size:
                 break
     return _nonempty(role, path, values)
+
+
+def _sample_blocks(n_rows, n_cols, block_pixels) -> tuple[list[int], list[int]]:
+    """Block rows and columns of the sample of a file of ``n_rows`` x ``n_cols`` blocks:
+    as many as decode about SAMPLE_SIDE^2 pixels (at least one block), as near square in
+    blocks as the file allows, at most SAMPLE_BLOCKS a side, each at the centre of one of
+    equal bands of the file."""
+    budget = max(1, SAMPLE_SIDE ** 2 // block_pixels)
+    k_cols = min(n_cols, SAMPLE_BLOCKS, max(1, math.isqrt(budget)))
+    k_rows = min(n_rows, SAMPLE_BLOCKS, max(1, budget // k_cols))
+    k_cols = min(n_cols, SAMPLE_BLOCKS, max(1, budget // k_rows))
+    return ([(2 * i + 1) * n_rows // (2 * k_rows) for i in range(k_rows)],
+            [(2 * j + 1) * n_cols // (2 * k_cols) for j in range(k_cols)])
 
 
 def _nonempty(role, path, values):

@@ -247,7 +247,7 @@ def test_geographic_input_onto_projected_depth_grid(raster, caplog):
 
 
 def test_sparse_raster_is_not_taken_for_all_nodata(raster):
-    # 2100 x 2100 in 256 px tiles (9 x 9 tiles, no overviews): the checks sample 8 x 8
+    # 2100 x 2100 in 256 px tiles (9 x 9 tiles, no overviews): the checks sample 4 x 4
     # tiles, which skips tile row and column 4 where the only valid pixel is; the reader
     # must then look at every tile before calling the file empty.
     depth = np.full((2100, 2100), -9999.0, dtype=np.float32)
@@ -276,9 +276,10 @@ def test_large_file_is_checked_on_a_sample(raster, monkeypatch):
     monkeypatch.setattr(read_module, "_valid", lambda m: reads.append(m.size) or real_valid(m))
     with pytest.raises(InputError, match="90th percentile 45 > 20"):
         SceneReader(path)
-    # 8 x 8 of the 9 x 9 tiles (tile rows/columns 0-3, 5-8; the last ones 52 px), every
-    # 2nd pixel of each: (7 * 128 + 26)^2 = 850,084 values, not the 4.4 Mpx of the file.
-    assert sum(reads) == (7 * 128 + 26) ** 2
+    # Whole tiles that decode SAMPLE_SIDE^2 = 1 Mpx (issue 22: a bound on pixels decoded,
+    # not tiles; it read 8 x 8 of the 9 x 9 tiles before): 4 x 4 tiles (rows/columns 1, 3,
+    # 5, 7), 1,048,576 values, not the 4.4 Mpx of the file.
+    assert sum(reads) == 4 * 4 * 256 * 256
 
 
 def with_unit(path, unit):
@@ -334,3 +335,17 @@ def test_sources_of_density_and_slope_are_logged(raster, caplog):
     assert "density from the density raster" in messages
     assert "slope: level everywhere (no DEM given)" in messages
     assert "density = SWE / depth" in messages and "slope: steepest ascent from the DEM" in messages
+
+
+@pytest.mark.parametrize("n_rows, n_cols, block", [(8, 8, 512), (9, 9, 256), (64, 64, 128),
+                                                   (1, 1, 8192), (40, 3, 1024)])
+def test_sample_decodes_a_bounded_number_of_pixels(n_rows, n_cols, block):
+    # Issue 22: without overviews the sample is bounded by the pixels it decodes (a block
+    # at least), not by a number of blocks; the blocks are inside the file, spread over it.
+    rows, cols = read_module._sample_blocks(n_rows, n_cols, block * block)
+    decoded = len(rows) * len(cols) * block * block
+    assert decoded <= max(read_module.SAMPLE_SIDE ** 2, block * block)
+    assert decoded > read_module.SAMPLE_SIDE ** 2 / 4 or len(rows) * len(cols) == n_rows * n_cols \
+        or block * block > read_module.SAMPLE_SIDE ** 2
+    assert rows == sorted(set(rows)) and cols == sorted(set(cols))
+    assert 0 <= rows[0] and rows[-1] < n_rows and 0 <= cols[0] and cols[-1] < n_cols
