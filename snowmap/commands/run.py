@@ -147,10 +147,12 @@ def log_validity(scenario) -> None:
 def run(args) -> int:
     scenario = load_scenario(args.scenario).with_overrides(**overrides(args))
     from snowmap.engine.run import run_scenario  # heavy: rasterio, matplotlib
-    from snowmap.routes.runner import route_scenario
 
     log_validity(scenario)
     announce_compile(args.quiet, scenario)
     run_scenario(scenario, overwrite=args.overwrite, progress=not args.quiet)
-    route_scenario(scenario, overwrite=args.overwrite)
+    if scenario.route is not None:
+        from snowmap.routes.runner import route_scenario  # scipy: 0.2 s, only to route
+
+        route_scenario(scenario, overwrite=args.overwrite)
     return 0
