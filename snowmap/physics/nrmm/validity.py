@@ -155,13 +155,22 @@ def out_of_range_areas(masks, mapped, row_area_m2, bits=_BIT_VALUES) -> np.ndarr
 
 @njit(cache=True, nogil=True)
 def _mapped_area_per_value(masks, mapped, row_area_m2, per_value):
-    # per_value[mask] += the pixel's area, for each mapped pixel in C order.
+    # per_value[mask] += the pixel's area, for each mapped pixel in C order; the sum of a
+    # run of one mask value is kept in a register (the same adds in the same order).
     ny, nx = masks.shape
+    current, total = -1, 0.0
     for i in range(ny):
         a = row_area_m2[i]
         for j in range(nx):
             if mapped[i, j]:
-                per_value[masks[i, j]] += a
+                m = np.int64(masks[i, j])
+                if m != current:
+                    if current >= 0:
+                        per_value[current] = total
+                    current, total = m, per_value[m]
+                total += a
+    if current >= 0:
+        per_value[current] = total
 
 
 def out_of_range_shares(areas, mapped_area_m2: float, names=NAMES) -> dict[str, float]:
