@@ -204,13 +204,13 @@ def plot_fig5(preview: Preview, out_png: Path, title: str, date: str | None = No
                ncol=min(len(handles), 2 if len(scenarios) == 1 else 3))
     fig.get_layout_engine().set(h_pad=0.08)
     fig.suptitle(wrapped_title(title, date, crs, width_in), fontsize=TITLE_PT)
-    _save_png(fig, out_png)
+    save_png(fig, out_png)
     plt.close(fig)
     return out_png
 
 
-def _save_png(fig, out_png) -> None:
-    """One draw of ``fig`` (made at :data:`DPI`, opaque) into an RGB PNG. ``savefig`` draws
+def save_png(fig, out_png) -> None:
+    """One draw of ``fig`` (made at the dpi it is saved at, opaque) into an RGB PNG. ``savefig`` draws
     a figure with a layout engine twice, the first time for the layout alone, and makes
     every image both times; a canvas draw lays it out once, then draws. zlib level 3 and
     no alpha channel: half the encoding time of savefig's RGBA at level 6, and a smaller
@@ -220,7 +220,7 @@ def _save_png(fig, out_png) -> None:
     info = PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
     Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).save(
-        out_png, format="png", compress_level=3, dpi=(DPI, DPI), pnginfo=info)
+        out_png, format="png", compress_level=3, dpi=(fig.dpi, fig.dpi), pnginfo=info)
 
 
 def _lut_index(speed, nogo, reason, stopped, vmax, n) -> np.ndarray:

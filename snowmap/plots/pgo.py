@@ -23,6 +23,7 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from snowmap.catalogue import CONFIDENT_GO, CONFIDENT_NOGO, PGO_FIGURE, SCENARIO_LABELS  # noqa: E402
 from snowmap.io.styles import RAMPS  # noqa: E402
+from snowmap.plots.maps import DPI, PREVIEW_MAX_PIXELS, save_png  # noqa: E402
 from snowmap.products import RunConsumer  # noqa: E402
 
 PGO_CMAP = LinearSegmentedColormap.from_list(
@@ -33,7 +34,7 @@ NODATA_COLOUR = "#bdbdbd"
 class PgoPreview:
     """Nearest-neighbour decimation of each scenario's ``p_go`` band, block by block."""
 
-    def __init__(self, grid, scenarios, max_pixels: int = 1200):
+    def __init__(self, grid, scenarios, max_pixels: int = PREVIEW_MAX_PIXELS):
         self.grid = grid
         self.step = max(1, math.ceil(max(grid.width, grid.height) / max_pixels))
         shape = (math.ceil(grid.height / self.step), math.ceil(grid.width / self.step))
@@ -82,7 +83,7 @@ def plot_pgo(preview: PgoPreview, out_png: Path, title: str) -> Path:
     geographic = crs is not None and crs.is_geographic
     # At least 8.5 in wide: one panel would clip a vehicle description in the title.
     fig, axes = plt.subplots(1, len(scenarios), figsize=(max(6.4 * len(scenarios), 8.5), 6.0),
-                             squeeze=False, constrained_layout=True)
+                             dpi=DPI, squeeze=False, constrained_layout=True)
     image = None
     for ax, s in zip(axes[0], scenarios):
         p = preview.p_go[s]
@@ -106,6 +107,6 @@ def plot_pgo(preview: PgoPreview, out_png: Path, title: str) -> Path:
     fig.legend(handles=[Patch(facecolor=NODATA_COLOUR, edgecolor="#555555", label="nodata")],
                loc="lower right", frameon=False)
     fig.suptitle(f"{title}\n{crs.to_string() if crs else ''}")
-    fig.savefig(out_png, dpi=110)
+    save_png(fig, out_png)
     plt.close(fig)
     return out_png
