@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import rasterio
+from rasterio.windows import Window
 from tqdm import tqdm
 
 from snowmap import __version__
@@ -75,6 +76,9 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
         summary = RunSummary(family, job.scenarios, consumers)
         consumer_files = tuple(name for c in consumers for name in c.files)
         windows = list(scene.windows(scenario.block_size))
+        # Every row's pixel area once (PROJ and a geodesic per row: 0.16 s of an 8192^2
+        # run's main thread, window by window).
+        areas = pixel_area_m2(scene.grid, Window(0, 0, scene.grid.width, scene.grid.height))
         compute_windows = engine(scenario.engine)
         # One bar over the windows and the COG conversions at the commit.
         bar = tqdm(total=len(windows) + len(specs), desc=scenario.name, unit="step",
@@ -84,7 +88,7 @@ def _run_scenario(scenario, overwrite, progress, echo) -> dict:
                        extra_files=(FIG5_FILE, *RUN_DOCUMENTS, *consumer_files),
                        progress=lambda _: bar.update(), compress=scenario.compress) as out:
             for window, results in compute_windows(job, scenario, scene, windows):
-                area = pixel_area_m2(scene.grid, window)
+                area = areas[int(window.row_off):int(window.row_off) + int(window.height)]
                 for key, name in names.items():
                     out.write(name, window, results[key])
                 summary.add(window, results, area)
