@@ -69,7 +69,8 @@ def main(out: str, argv: list[str]) -> int:
     maps.plot_fig5 = timed(maps.plot_fig5, "fig5 start", "fig5")  # imported by the run itself
     OutputSet.rasters_written = timed(OutputSet.rasters_written, "windows", "windows")
     OutputSet.__exit__ = timed(OutputSet.__exit__, "commit", "committed")
-    code = cli.main(argv)
+    sys.argv = ["snowmap", *argv]
+    code = cli.main()  # as the console script calls it (the whole process is the run's)
     mark("end")
     with open(out, "w") as f:
         json.dump({k: v - marks["start"] for k, v in marks.items()}, f)
