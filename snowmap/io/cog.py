@@ -14,12 +14,14 @@ layout GDAL reports (``LAYOUT=COG``) are GDAL's own.
 
 from __future__ import annotations
 
+import errno
 import os
 import struct
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -114,7 +116,67 @@ def _value(header: bytes, entry) -> int:
     return struct.unpack_from({3: "<H", 4: "<I", 16: "<Q"}[kind], header, at)[0]
 
 
-def assemble_cog(template: Path, cog: Path, levels: Sequence[Callable[[int, int], np.ndarray]],
+class Stored(NamedTuple):
+    """A tile encoded already, as a COG stores it, in an open file: ``size`` bytes of
+    data after its 4-byte size leader at ``offset``, then the data's last 4 bytes
+    (:func:`write_tile`): ``size + 8`` bytes that are copied as they are."""
+
+    fd: int
+    offset: int
+    size: int
+
+
+def write_tile(fd: int, position: int, data) -> int:
+    """Write one encoded tile at ``position`` of ``fd`` as GDAL's COG driver stores it:
+    its size (4 bytes), the data, its last 4 bytes again (a reader that fetched a tile
+    with its neighbours checks both); the bytes written (``len(data) + 8``)."""
+    chunks = [struct.pack("<I", len(data)), data, data[-4:]]
+    total = len(data) + 8
+    done = os.pwritev(fd, chunks, position)
+    if done != total:  # a short write: the rest from where it stopped (ENOSPC then raises)
+        rest = memoryview(b"".join(chunks))[done:]
+        while rest:
+            n = os.pwrite(fd, rest, position + done)
+            rest, done = rest[n:], done + n
+    return total
+
+
+def copy_range(src: int, dst: int, offset: int, position: int, count: int) -> None:
+    """Copy ``count`` bytes at ``offset`` of ``src`` to ``position`` of ``dst``: in the
+    kernel (:func:`os.copy_file_range`, no copy through user space) where the system
+    has it, else read and written here."""
+    while count:
+        try:
+            n = _copy_file_range(src, dst, count, offset, position)
+        except OSError as exc:
+            if exc.errno not in _NO_COPY_FILE_RANGE:
+                raise
+            n = _copy_by_hand(src, dst, count, offset, position)
+        if n == 0:
+            raise OSError(errno.EIO, f"a stored tile at byte {offset} is cut off")
+        offset, position, count = offset + n, position + n, count - n
+
+
+def _copy_by_hand(src, dst, count, offset, position):
+    data = os.pread(src, min(count, 1 << 24), offset)
+    if data:
+        os.pwrite(dst, data, position)
+    return len(data)
+
+
+def _copy_unavailable(*args):
+    raise OSError(errno.ENOSYS, "no copy_file_range")
+
+
+_copy_file_range = getattr(os, "copy_file_range", _copy_unavailable)
+# What copy_file_range raises where it cannot copy these files (another file system on an
+# old kernel, a file system or a kernel without it, a sandbox): read and written instead.
+_NO_COPY_FILE_RANGE = {errno.EXDEV, errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP,
+                       errno.EPERM, errno.EBADF}
+
+
+def assemble_cog(template: Path, cog: Path,
+                 levels: Sequence[Callable[[int, int], np.ndarray | bytes | Stored]],
                  compress: str) -> None:
     """Write ``cog``: the header of the GDAL ``template`` (a COG of the same raster with
     every tile left out), then the tiles of each level, encoded.
@@ -124,8 +186,9 @@ def assemble_cog(template: Path, cog: Path, levels: Sequence[Callable[[int, int]
     template : path   GDAL's COG with ``SPARSE_OK``: no tile written, so the file is the header.
     cog : path   the file to write.
     levels : callables   ``levels[k](row, col)`` is tile (row, col) of level k (0 the full
-        resolution, then each overview in the template's order), as a full tile
-        (partial tiles at the right and bottom edges padded).
+        resolution, then each overview in the template's order): a full tile (partial
+        tiles at the right and bottom edges padded) encoded here, or a :class:`Stored`
+        one, copied as it is (runs of consecutive ones in one copy).
     compress : str   a key of :data:`ASSEMBLED`.
     """
     header = template.read_bytes()
@@ -137,33 +200,53 @@ def assemble_cog(template: Path, cog: Path, levels: Sequence[Callable[[int, int]
         raise ValueError(f"{template}: {len(ifds)} levels, {len(levels)} given")
     patched = bytearray(header)
     position = len(header)
-    with open(cog, "wb") as out, ThreadPoolExecutor(ENCODERS) as pool:
-        out.write(header)  # offsets filled in below
-        for tags, tile_of in reversed(list(zip(ifds, levels))):  # smallest overview first
-            width, height = _value(header, tags[256]), _value(header, tags[257])
-            tw, th = _value(header, tags[322]), _value(header, tags[323])
-            rows, cols = -(-height // th), -(-width // tw)
-            offsets, sizes = [], []
-            cells = [(row, col) for row in range(rows) for col in range(cols)]
-            for start in range(0, len(cells), ENCODE_AHEAD):
-                # Read here (a GDAL dataset is not shared between threads), encode there.
-                tiles = [tile_of(row, col) for row, col in cells[start:start + ENCODE_AHEAD]]
-                for data in pool.map(encode_tile, tiles, [compress] * len(tiles)):
-                    out.write(struct.pack("<I", len(data)))
-                    out.write(data)
-                    out.write(data[-4:])
-                    offsets.append(position + 4)
-                    sizes.append(len(data))
-                    position += len(data) + 8
-            for tag, values in ((_TILE_OFFSETS, offsets), (_TILE_BYTE_COUNTS, sizes)):
-                kind, n, at = tags[tag]
-                if n != len(values):
-                    raise ValueError(f"{template}: {n} tiles in the header, {len(values)} written")
-                if kind == _LONG and position > 0xFFFFFFFF:  # GDAL chose a classic TIFF
-                    raise ValueError(f"{cog}: over 4 GB, more than a classic TIFF holds")
-                struct.pack_into("<%d%s" % (n, "I" if kind == _LONG else "Q"), patched, at, *values)
-        out.seek(0)
-        out.write(patched)
+    fd = os.open(cog, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        with ThreadPoolExecutor(ENCODERS) as pool:
+            os.pwrite(fd, header, 0)  # offsets filled in below
+            run = None  # [source fd, offset, bytes]: stored tiles next to each other there
+            for tags, tile_of in reversed(list(zip(ifds, levels))):  # smallest overview first
+                width, height = _value(header, tags[256]), _value(header, tags[257])
+                tw, th = _value(header, tags[322]), _value(header, tags[323])
+                rows, cols = -(-height // th), -(-width // tw)
+                offsets, sizes = [], []
+                cells = [(row, col) for row in range(rows) for col in range(cols)]
+                for start in range(0, len(cells), ENCODE_AHEAD):
+                    # Read here (a GDAL dataset is not shared between threads), encode there.
+                    tiles = [tile_of(row, col) for row, col in cells[start:start + ENCODE_AHEAD]]
+                    encoded = iter(pool.map(encode_tile, [t for t in tiles if not isinstance(t, Stored)],
+                                            [compress] * len(tiles)))
+                    for tile in tiles:
+                        if isinstance(tile, Stored):
+                            if run is not None and run[0] == tile.fd and run[1] + run[2] == tile.offset:
+                                run[2] += tile.size + 8
+                            else:
+                                if run is not None:
+                                    copy_range(run[0], fd, run[1], position - run[2], run[2])
+                                run = [tile.fd, tile.offset, tile.size + 8]
+                            size = tile.size
+                            position += size + 8
+                        else:
+                            if run is not None:
+                                copy_range(run[0], fd, run[1], position - run[2], run[2])
+                                run = None
+                            data = next(encoded)
+                            size = len(data)
+                            position += write_tile(fd, position, data)
+                        offsets.append(position - size - 4)
+                        sizes.append(size)
+                for tag, values in ((_TILE_OFFSETS, offsets), (_TILE_BYTE_COUNTS, sizes)):
+                    kind, n, at = tags[tag]
+                    if n != len(values):
+                        raise ValueError(f"{template}: {n} tiles in the header, {len(values)} written")
+                    if kind == _LONG and position > 0xFFFFFFFF:  # GDAL chose a classic TIFF
+                        raise ValueError(f"{cog}: over 4 GB, more than a classic TIFF holds")
+                    struct.pack_into("<%d%s" % (n, "I" if kind == _LONG else "Q"), patched, at, *values)
+            if run is not None:
+                copy_range(run[0], fd, run[1], position - run[2], run[2])
+        os.pwrite(fd, patched, 0)
+    finally:
+        os.close(fd)
 
 
 def tiles_of(read: Callable[[int, int, int, int], np.ndarray], width: int, height: int,

@@ -49,7 +49,8 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, full_tile, tiles_of
+from snowmap.io.cog import (ASSEMBLED, ENCODERS, Stored, assemble_cog, encode_tile, full_tile,
+                            tiles_of, write_tile)
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -76,6 +77,11 @@ CURRENT = ".snowmap-current"        # link to the committed set; every final nam
 LINK_PREFIX = ".snowmap-link-"      # a final name's link before it is renamed into place
 LOCK_FILE = ".snowmap.lock"
 COG_CONVERSIONS = max(2, min(4, os.cpu_count() or 1))  # products finished at once
+# The windows are written (nodata, range, halving, encoding, appending) on WRITERS threads
+# while the caller computes the next ones, up to WRITE_AHEAD_BYTES of windows handed over
+# and not yet written (the caller then waits): memory stays flat.
+WRITERS = ENCODERS
+WRITE_AHEAD_BYTES = 128 << 20
 # What a failing write raises: the OS, rasterio, or GDAL's own error (e.g. a TIFF
 # directory that cannot be written when a staged file is closed on a full disk).
 WRITE_ERRORS = (OSError, rasterio.errors.RasterioError, CPLE_BaseError)
@@ -291,20 +297,26 @@ class OutputSet:
             groups.setdefault(spec.dtype, []).append(name)
         self._band = {name: (dtype, band) for dtype, names in groups.items()
                       for band, name in enumerate(names, 1)}
-        self._levels: dict[str, list] = {}     # dtype -> open level files while writing
+        self._levels: dict[str, list] = {}     # dtype -> open level files (GDAL's compressions)
         self._unfinished = {dtype: len(names) for dtype, names in groups.items()}
         self._streamed = set(self.specs) if self._overviews else set()
         self._written = dict.fromkeys(self.specs, 0)
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
         self._jobs: dict[str, object] | None = None
-        # Full-resolution tiles encoded as their windows come (the assembled compressions,
-        # windows on the tile grid): appended to ``<name>.tiles``, {(row, col): (offset,
-        # size)} each; the staged band holds only the others (it is sparse).
-        self._streams = compress in ASSEMBLED
-        self._tiles: dict[str, dict[tuple[int, int], tuple[int, int]]] = {n: {} for n in self.specs}
-        self._tile_files: dict[str, object] = {}
-        self._encoders: ThreadPoolExecutor | None = None
+        # The assembled compressions: every tile encoded as its windows come, into
+        # ``<name>.tiles`` (a :class:`_TileStore`): the full-resolution ones of windows on
+        # the tile grid (the staged band holds only the others: it is sparse), and each
+        # overview tile once the windows covering it are written.
+        self._assembled = compress in ASSEMBLED
+        self._stores: dict[str, _TileStore] = {}
+        self._product_locks = {name: threading.Lock() for name in self.specs}  # its staged band
+        # The windows handed to the writer threads: bytes not written yet, the first failure.
+        self._writers: ThreadPoolExecutor | None = None
+        self._ahead = threading.Condition()
+        self._ahead_bytes = 0
+        self._failure: BaseException | None = None
+        self._synced: set[Path] = set()  # COGs fsynced already
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -365,14 +377,16 @@ class OutputSet:
             raise self._unwritable(exc.strerror) from None
         try:
             self._links = _symlinks_work(self._staging)
+            sizes = _level_sizes(self.grid.width, self.grid.height, self._overviews)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
-                if self._streams:
-                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")
-            if self._streams:
-                self._encoders = ThreadPoolExecutor(ENCODERS)
-            for dtype, count in self._unfinished.items():
-                self._levels[dtype] = self._open_levels(dtype, count)
+                if self._assembled:
+                    self._stores[name] = _TileStore(self._staging / f"{name}.tiles", spec.dtype,
+                                                    sizes)
+            self._writers = ThreadPoolExecutor(WRITERS, thread_name_prefix="snowmap-write")
+            if not self._assembled:
+                for dtype, count in self._unfinished.items():
+                    self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
             self._discard()
             self._release_lock(remove_file=bool(self._created))
@@ -423,7 +437,11 @@ class OutputSet:
                 return
 
     def write(self, name: str, window, array) -> None:
-        """Write one window of product ``name``; NaN becomes the band's nodata value."""
+        """Write one window of product ``name``; NaN becomes the band's nodata value.
+
+        The window is written on a writer thread after this returns: ``array`` must not
+        be changed afterwards. A failure of an earlier window is raised here (or at the
+        commit)."""
         spec = self.specs[name]
         if self._jobs is not None:
             raise RuntimeError(f"{name}: written after rasters_written()")
@@ -432,34 +450,77 @@ class OutputSet:
             raise ValueError(f"{name}: array shape {values.shape} does not match {window}")
         if values.dtype.kind == "f" and np.dtype(spec.dtype).kind != "f":
             raise TypeError(f"{name}: float array for an integer band ({spec.dtype})")
+        size = values.size * np.dtype(spec.dtype).itemsize
+        with self._ahead:
+            while (self._failure is None and self._ahead_bytes
+                   and self._ahead_bytes + size > WRITE_AHEAD_BYTES):
+                self._ahead.wait()
+            if self._failure is None:
+                self._ahead_bytes += size
+        self._raise_failure()
+        future = self._writers.submit(self._write_window, name, spec, window, values)
+        future.add_done_callback(functools.partial(self._window_done, size))
+
+    def _window_done(self, size, future) -> None:
+        with self._ahead:
+            self._ahead_bytes -= size
+            if not future.cancelled() and future.exception() is not None \
+                    and self._failure is None:
+                self._failure = future.exception()
+            self._ahead.notify_all()
+
+    def _raise_failure(self) -> None:
+        """Raise the first failure of a window written on a writer thread, if any."""
+        failure = self._failure
+        if failure is None:
+            return
+        if isinstance(failure, WRITE_ERRORS):
+            raise self._failed(failure) from None
+        raise failure
+
+    def _drain(self, cancel: bool = False) -> None:
+        """Wait for the windows handed to the writer threads; ``cancel`` (or after a
+        failure): the ones not started are dropped."""
+        if self._writers is not None:
+            self._writers.shutdown(wait=True, cancel_futures=cancel or self._failure is not None)
+            self._writers = None
+
+    def _write_window(self, name, spec, window, values) -> None:
+        """Write one window (on a writer thread): its nodata and range, its full-resolution
+        tiles, its share of every overview level."""
         values = values.astype(spec.dtype, copy=False)
         if values.dtype.kind == "f" and not math.isnan(spec.nodata):
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
+        _step(f"write {name}")
+        store = self._stores.get(name)
+        tiles = self._window_tiles(window, values) if store is not None else None
+        if tiles is None:
+            with self._product_locks[name]:
+                self._datasets[name].write(values, 1, window=window)
+        else:
+            for cell, tile in tiles:
+                store.append(0, cell, encode_tile(tile, self.compress))
         # Once a product's overviews come from its staged band, its windows need no halving.
         pieces = self._overview_pieces(window, values, spec) if name in self._streamed else None
-        tiles = self._encoded_tiles(window, values) if self._streams else None
-        with self._lock:
-            try:
-                _step(f"write {name}")
-                if tiles is None:
-                    self._datasets[name].write(values, 1, window=window)
-                else:
-                    out, index = self._tile_files[name], self._tiles[name]
-                    for cell, data in tiles:
-                        index[cell] = (out.tell(), len(data))
-                        out.write(data)
-                if pieces is None:
-                    self._streamed.discard(name)
-                elif name in self._streamed:
+        if pieces is None:
+            with self._lock:
+                self._streamed.discard(name)
+        elif store is not None:
+            for k, piece in enumerate(pieces, 1):
+                for cell, tile in store.fill(k, int(window.col_off) >> k,
+                                             int(window.row_off) >> k, piece):
+                    store.append(k, cell, encode_tile(tile, self.compress))
+        else:
+            with self._lock:  # the level files hold a band per product of a dtype
+                if name in self._streamed:
                     dtype, band = self._band[name]
                     for k, (out, piece) in enumerate(zip(self._levels[dtype], pieces), 1):
                         out.write(piece, band, window=Window(int(window.col_off) >> k,
                                                              int(window.row_off) >> k,
                                                              piece.shape[1], piece.shape[0]))
-            except WRITE_ERRORS as exc:
-                raise self._failed(exc) from None
+        with self._lock:
             self._written[name] += values.size
 
     def write_json(self, filename: str, obj) -> None:
@@ -501,7 +562,7 @@ class OutputSet:
 
     def _open_staged(self, name, spec):
         options = {**STAGING_OPTIONS, **self._staging_options()}
-        if self._streams:  # a tile no window wrote here (it was streamed) takes no space
+        if self._assembled:  # a tile no window wrote here (it was streamed) takes no space
             options["sparse_ok"] = True
         ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
@@ -569,18 +630,16 @@ class OutputSet:
             pieces.append(values)
         return pieces
 
-    def _encoded_tiles(self, window, values) -> list | None:
-        """The full-resolution tiles of one window, encoded on the encoder threads:
-        [((row, col), bytes)], or None when the window is not on the tile grid."""
+    def _window_tiles(self, window, values) -> list | None:
+        """The full-resolution tiles of one window, [((row, col), tile)] (edge tiles
+        padded), or None when the window is not on the tile grid."""
         col, row = int(window.col_off), int(window.row_off)
         height, width = values.shape
         if col % TILE or row % TILE or (width % TILE and col + width != self.grid.width) \
                 or (height % TILE and row + height != self.grid.height):
             return None
-        cells = [(y, x) for y in range(0, height, TILE) for x in range(0, width, TILE)]
-        tiles = [full_tile(values[y:y + TILE, x:x + TILE], TILE) for y, x in cells]
-        encoded = self._encoders.map(encode_tile, tiles, [self.compress] * len(tiles))
-        return list(zip([((row + y) // TILE, (col + x) // TILE) for y, x in cells], encoded))
+        return [(((row + y) // TILE, (col + x) // TILE), full_tile(values[y:y + TILE, x:x + TILE], TILE))
+                for y in range(0, height, TILE) for x in range(0, width, TILE)]
 
     def _finished(self, name) -> None:
         """A product is converted (or failed): the last of its dtype frees their overviews."""
@@ -624,6 +683,8 @@ class OutputSet:
             raise self._failed(exc) from None
 
     def _start_finishing(self):
+        self._drain()
+        self._raise_failure()
         self._close_staged()
         total = self.grid.width * self.grid.height
         for name, count in self._written.items():
@@ -634,8 +695,9 @@ class OutputSet:
             # only logged: a tile it could not write would read back as zeros.
             dtype, band = self._band[name]
             # The tiles streamed to <name>.tiles are not in the staged band.
-            files = [(self._staging / f"{name}.staged.tif", 1, self._tiles[name])]
-            if name in self._streamed:
+            streamed = self._stores[name].index[0] if self._assembled else {}
+            files = [(self._staging / f"{name}.staged.tif", 1, streamed)]
+            if name in self._streamed and not self._assembled:
                 files += [(path, band, ()) for path in self._level_paths(dtype)]
             for staged, bidx, streamed in files:
                 with rasterio.open(staged) as ds:
@@ -660,7 +722,8 @@ class OutputSet:
             (self._staging / f"{name}.qml").write_text(self._style(name, spec), encoding="utf-8")
         _step("verified")
         for path in self._staging.iterdir():
-            _fsync(path)
+            if path not in self._synced:
+                _fsync(path)
         if self._links:
             self._commit_by_link()
         else:
@@ -773,19 +836,21 @@ class OutputSet:
         source = self._staging / f"{name}.vrt"
         own = []  # files of this product alone
         try:
-            if name in self._streamed:  # computed from the windows
-                dtype, band = self._band[name]
-                bands = [(path, band) for path in self._level_paths(dtype)]
-            else:
+            if name not in self._streamed:  # from the staged band
                 own = _write_overviews(staged, spec, self._overviews)
                 bands = [(path, 1) for path in own]
+            elif self._assembled:  # encoded as the windows came, in <name>.tiles
+                bands = None
+            else:  # computed from the windows, in the level files
+                dtype, band = self._band[name]
+                bands = [(path, band) for path in self._level_paths(dtype)]
             options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
             if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
                 options["PREDICTOR"] = "FLOATING_POINT"
             # AUTO takes the source's overviews as they are; NONE where there are none.
-            options["OVERVIEWS"] = "AUTO" if bands else "NONE"
-            if self.compress in ASSEMBLED:
-                own += self._assemble(name, spec, [(staged, 1), *bands], cog, options)
+            options["OVERVIEWS"] = "AUTO" if self._overviews else "NONE"
+            if self._assembled:
+                own += self._assemble(name, spec, staged, bands, cog, options)
             else:
                 # GDAL copies an overview's whole dataset: a one-band VRT of each level
                 levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
@@ -801,28 +866,33 @@ class OutputSet:
         _step(f"converted {name}")
         self._verify(name, spec, cog)
         _fsync(cog)  # now, on this thread, while other products are compressed
+        self._synced.add(cog)
 
-    def _assemble(self, name, spec, bands, cog, options) -> list[Path]:
-        """Write ``cog`` from the staged band and its overview bands (``(path, band)``
-        each, largest first) with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver
-        writes the header from a source without pixels, the tiles are encoded here; the
-        files it made."""
+    def _assemble(self, name, spec, staged, bands, cog, options) -> list[Path]:
+        """Write ``cog`` with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver writes
+        the header from a source without pixels; the tiles are the product's
+        :class:`_TileStore`'s, copied as they are, and those of the staged band and of the
+        overview bands ``bands`` (``(path, band)`` each, largest first; None: every
+        overview is in the store), encoded here; the files it made."""
         source = self._staging / f"{name}.vrt"
         template = self._staging / f"{name}.template.tif"
-        empty = _source_vrt(bands[0][0], source, spec.categories, [], empty=True)
-        made = [template, *empty, self._staging / f"{name}.tiles"]
+        empty = _source_vrt(staged, source, spec.categories, [], empty=True)
+        store = self._stores[name]
+        made = [template, *empty, store.path]
         rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
         with contextlib.ExitStack() as stack:
             levels = []
-            for path, band in bands:
+            for path, band in [(staged, 1), *(bands or [])]:
                 ds = stack.enter_context(rasterio.open(path))
                 fd = os.open(path, os.O_RDONLY)
                 stack.callback(os.close, fd)
                 levels.append(_level_tiles(ds, band, fd))
-            if streamed := self._tiles[name]:
-                fd = os.open(self._staging / f"{name}.tiles", os.O_RDONLY)
-                stack.callback(os.close, fd)
-                levels[0] = functools.partial(_streamed_tile, streamed, fd, levels[0])
+            fd = os.open(store.path, os.O_RDONLY)
+            stack.callback(os.close, fd)
+            if store.index[0]:
+                levels[0] = functools.partial(_streamed_tile, store.index[0], fd, levels[0])
+            if bands is None:
+                levels += [functools.partial(_stored_tile, index, fd) for index in store.index[1:]]
             assemble_cog(template, cog, levels, self.compress)
         sidecar = template.with_name(template.name + ".aux.xml")  # the category names
         if sidecar.exists():
@@ -873,14 +943,11 @@ class OutputSet:
     def _close_staged(self):
         """Close every staged file (GDAL writes its last blocks then), then raise the
         first failure."""
+        self._drain()
         datasets, self._datasets = self._datasets, {}
         levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
-        tile_files, self._tile_files = self._tile_files, {}
-        if self._encoders is not None:
-            self._encoders.shutdown()
-            self._encoders = None
         failure = None
-        for ds in [*datasets.values(), *levels, *tile_files.values()]:
+        for ds in [*datasets.values(), *levels, *self._stores.values()]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -896,6 +963,7 @@ class OutputSet:
 
     def _discard(self):
         self._stop_finishing()  # before the files go
+        self._drain(cancel=True)
         try:
             with contextlib.suppress(*WRITE_ERRORS):  # the files are deleted anyway
                 self._close_staged()
@@ -1064,16 +1132,74 @@ def _source_vrt(staged, vrt, categories, levels, empty=False):
     return written
 
 
+class _TileStore:
+    """One product's tiles encoded as its windows come, in one file (``path``) as a COG
+    stores them (:func:`snowmap.io.cog.write_tile`), appended from several threads.
+
+    ``index[k]`` is ``{(row, col): (offset, size)}`` of level k's tiles there (0 the full
+    resolution). An overview tile is filled in memory by the windows it covers
+    (:meth:`fill`) and appended once the last of them is written."""
+
+    def __init__(self, path: Path, dtype: str, sizes: list[tuple[int, int]]):
+        self.path = path
+        self.dtype = np.dtype(dtype)
+        self.sizes = sizes  # (width, height) of each overview level
+        self.index: list[dict[tuple[int, int], tuple[int, int]]] = [{} for _ in range(len(sizes) + 1)]
+        self._partial: dict[tuple[int, int, int], list] = {}  # (level, row, col) -> [tile, px to go]
+        self._end = 0
+        self._lock = threading.Lock()
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
+
+    def append(self, level: int, cell: tuple[int, int], data: bytes) -> None:
+        with self._lock:
+            at = self._end
+            self._end += len(data) + 8
+        write_tile(self._fd, at, data)  # at its own place: no lock held while writing
+        with self._lock:
+            self.index[level][cell] = (at, len(data))
+
+    def fill(self, level: int, col: int, row: int, piece: np.ndarray) -> list:
+        """Copy ``piece``, the pixels of overview ``level`` from (``row``, ``col``), into
+        its tiles; the tiles it completes, [((row, col), tile)] (edge tiles padded)."""
+        width, height = self.sizes[level - 1]
+        rows, cols = piece.shape
+        completed = []
+        with self._lock:
+            for ty in range(row // TILE, (row + rows - 1) // TILE + 1):
+                for tx in range(col // TILE, (col + cols - 1) // TILE + 1):
+                    top, left = max(row, ty * TILE), max(col, tx * TILE)
+                    bottom, right = min(row + rows, (ty + 1) * TILE), min(col + cols, (tx + 1) * TILE)
+                    entry = self._partial.get((level, ty, tx))
+                    if entry is None:
+                        pixels = min(TILE, height - ty * TILE) * min(TILE, width - tx * TILE)
+                        entry = self._partial[level, ty, tx] = [np.zeros((TILE, TILE), self.dtype),
+                                                                pixels]
+                    entry[0][top - ty * TILE:bottom - ty * TILE, left - tx * TILE:right - tx * TILE] = \
+                        piece[top - row:bottom - row, left - col:right - col]
+                    entry[1] -= (bottom - top) * (right - left)
+                    if entry[1] == 0:
+                        del self._partial[level, ty, tx]
+                        completed.append(((ty, tx), entry[0]))
+        return completed
+
+    def close(self) -> None:
+        self._partial.clear()
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
+
+
 def _streamed_tile(index, fd, staged, row, col):
-    """Full-resolution tile (row, col): its encoded bytes where its window streamed it
-    (``index``: (row, col) -> (offset, size) in the file ``fd``), else from ``staged``."""
+    """Full-resolution tile (row, col): where its window streamed it (``index``: (row,
+    col) -> (offset, size) in the file ``fd``), the stored tile, else from ``staged``."""
     if (row, col) not in index:
         return staged(row, col)
-    offset, size = index[row, col]
-    data = os.pread(fd, size, offset)
-    if len(data) != size:
-        raise OSError(f"streamed tile {row}, {col} is cut off")
-    return data
+    return Stored(fd, *index[row, col])
+
+
+def _stored_tile(index, fd, row, col):
+    """Tile (row, col) of a level whose every tile was stored in ``fd`` (``index``)."""
+    return Stored(fd, *index[row, col])
 
 
 def _level_tiles(ds, band, fd):

@@ -510,7 +510,7 @@ def test_overviews_from_the_windows_equal_those_from_the_staged_band(tmp_path, s
             for w in windows(grid, block):
                 for name, band in values.items():
                     out.write(name, w, band[w.toslices()])
-            streamed = {name: name in out._streamed for name in SPECS}
+        streamed = {name: name in out._streamed for name in SPECS}  # once every window is written
         assert all(streamed.values()) == (block == 512)
         for name in SPECS:
             with rasterio.open(tmp_path / str(block) / f"{name}.tif") as ds:
