@@ -46,29 +46,44 @@ _LONG, _LONG8 = 4, 16
 def encode_tile(tile: np.ndarray, compress: str) -> bytes:
     """One tile's bytes as libtiff stores them: ZSTD after the floating-point predictor
     (TIFF predictor 3, along the rows) on float bands; ``none``: raw. Bytes are a tile
-    encoded already."""
+    encoded already. ``tile`` may be a view into a window (rows not next to each other):
+    it is read where it is."""
     if isinstance(tile, bytes):
         return tile
-    tile = np.ascontiguousarray(tile, tile.dtype.newbyteorder("<"))  # GDAL writes "II"
+    if tile.dtype.byteorder == ">":
+        tile = tile.astype(tile.dtype.newbyteorder("<"))  # GDAL writes "II"
     if compress == "none":
         return tile.tobytes()
     kind = tile.dtype.kind
     if kind == "f":
-        tile = float_predictor(tile)
+        # Into this thread's buffer, reused tile after tile (zstd copies what it keeps).
+        buffers = getattr(_compressors, "buffers", None)
+        if buffers is None:
+            buffers = _compressors.buffers = {}
+        shape = (tile.shape[0], tile.shape[1] * tile.itemsize)
+        if shape not in buffers:
+            buffers[shape] = np.empty(shape, np.uint8)
+        data = float_predictor(tile, buffers[shape])
+    else:
+        data = np.ascontiguousarray(tile)
     compressors = getattr(_compressors, "by_kind", None)
     if compressors is None:
         compressors = _compressors.by_kind = {}
     if kind not in compressors:
         compressors[kind] = zstandard.ZstdCompressor(level=ZSTD_LEVELS[kind])
-    return compressors[kind].compress(tile)
+    return compressors[kind].compress(data)
 
 
-def float_predictor(tile: np.ndarray) -> np.ndarray:
+def float_predictor(tile: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """TIFF predictor 3 (Adobe Photoshop TIFF Technical Note 3) of a little-endian float
     tile: each row's bytes regrouped by significance (every sample's most significant
-    byte first, then the next...), then each byte less the one before it (mod 256)."""
+    byte first, then the next...), then each byte less the one before it (mod 256).
+    ``out``: a uint8 array of rows x (width x sample size) to write it to."""
     rows, width = tile.shape
-    out = np.empty((rows, width * tile.itemsize), np.uint8)
+    if out is None:
+        out = np.empty((rows, width * tile.itemsize), np.uint8)
+    if tile.strides[1] != tile.itemsize:  # the bytes of a sample must be next to each other
+        tile = np.ascontiguousarray(tile)
     _float_predictor(tile.view(np.uint8).reshape(rows, width, tile.itemsize), out)
     return out
 
