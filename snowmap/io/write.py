@@ -317,6 +317,7 @@ class OutputSet:
         self._ahead_bytes = 0
         self._failure: BaseException | None = None
         self._synced: set[Path] = set()  # COGs fsynced already
+        self._templates: dict[str, object] = {}  # name -> future of its COG's header
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -384,6 +385,9 @@ class OutputSet:
                     self._stores[name] = _TileStore(self._staging / f"{name}.tiles", spec.dtype,
                                                     sizes)
             self._writers = ThreadPoolExecutor(WRITERS, thread_name_prefix="snowmap-write")
+            if self._assembled:  # the COGs' headers, while the first windows are computed
+                self._templates = {name: self._writers.submit(self._make_template, name, spec)
+                                   for name, spec in self.specs.items()}
             if not self._assembled:
                 for dtype, count in self._unfinished.items():
                     self._levels[dtype] = self._open_levels(dtype, count)
@@ -560,11 +564,13 @@ class OutputSet:
         return OutputError(f"output folder '{self.out_dir}': writing the outputs failed "
                            f"({reason}); nothing was replaced")
 
-    def _open_staged(self, name, spec):
+    def _open_staged(self, name, spec, path=None):
+        """The staged band of product ``name`` (at ``path``: another file of its metadata)."""
         options = {**STAGING_OPTIONS, **self._staging_options()}
         if self._assembled:  # a tile no window wrote here (it was streamed) takes no space
             options["sparse_ok"] = True
-        ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
+        path = path or self._staging / f"{name}.staged.tif"
+        ds = rasterio.open(path, "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
         ds.set_band_description(1, spec.description)
@@ -844,20 +850,15 @@ class OutputSet:
             else:  # computed from the windows, in the level files
                 dtype, band = self._band[name]
                 bands = [(path, band) for path in self._level_paths(dtype)]
-            options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
-            if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
-                options["PREDICTOR"] = "FLOATING_POINT"
-            # AUTO takes the source's overviews as they are; NONE where there are none.
-            options["OVERVIEWS"] = "AUTO" if self._overviews else "NONE"
             if self._assembled:
-                own += self._assemble(name, spec, staged, bands, cog, options)
+                own += self._assemble(name, staged, bands, cog)
             else:
                 # GDAL copies an overview's whole dataset: a one-band VRT of each level
                 levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
                           for k, (path, band) in enumerate(bands, 1)]
                 own += levels
                 _source_vrt(staged, source, spec.categories, levels)
-                rasterio.shutil.copy(source, cog, driver="COG", **options)
+                rasterio.shutil.copy(source, cog, driver="COG", **self._cog_options(spec))
         finally:
             for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
@@ -868,18 +869,37 @@ class OutputSet:
         _fsync(cog)  # now, on this thread, while other products are compressed
         self._synced.add(cog)
 
-    def _assemble(self, name, spec, staged, bands, cog, options) -> list[Path]:
-        """Write ``cog`` with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver writes
-        the header from a source without pixels; the tiles are the product's
-        :class:`_TileStore`'s, copied as they are, and those of the staged band and of the
-        overview bands ``bands`` (``(path, band)`` each, largest first; None: every
-        overview is in the store), encoded here; the files it made."""
-        source = self._staging / f"{name}.vrt"
+    def _cog_options(self, spec) -> dict:
+        options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
+        if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
+            options["PREDICTOR"] = "FLOATING_POINT"
+        # AUTO takes the source's overviews as they are; NONE where there are none.
+        options["OVERVIEWS"] = "AUTO" if self._overviews else "NONE"
+        return options
+
+    def _make_template(self, name, spec) -> list[Path]:
+        """GDAL's COG of product ``name`` without its tiles (the header the COG gets), from
+        a band of its metadata alone (no pixel: GDAL finds every tile empty); made on a
+        writer thread while the first windows are computed. The files it made, the
+        template first."""
+        source = self._staging / f"{name}.header.tif"
+        self._open_staged(name, spec, source).close()
+        vrt = self._staging / f"{name}.vrt"
         template = self._staging / f"{name}.template.tif"
-        empty = _source_vrt(staged, source, spec.categories, [], empty=True)
+        made = [template, source, vrt, *_source_vrt(source, vrt, spec.categories, [], empty=True)]
+        rasterio.shutil.copy(vrt, template, driver="COG", SPARSE_OK=True, **self._cog_options(spec))
+        return made
+
+    def _assemble(self, name, staged, bands, cog) -> list[Path]:
+        """Write ``cog`` with :func:`snowmap.io.cog.assemble_cog`: the header is GDAL's
+        (:meth:`_make_template`); the tiles are the product's :class:`_TileStore`'s,
+        copied as they are, and those of the staged band and of the overview bands
+        ``bands`` (``(path, band)`` each, largest first; None: every overview is in the
+        store), encoded here; the files it made."""
+        made = self._templates[name].result()
+        template = made[0]
         store = self._stores[name]
-        made = [template, *empty, store.path]
-        rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
+        made.append(store.path)
         with contextlib.ExitStack() as stack:
             levels = []
             for path, band in [(staged, 1), *(bands or [])]:
