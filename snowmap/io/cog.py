@@ -7,9 +7,11 @@ driver writes a *template* of the same COG from a source with no pixels (``SPARS
 every tile left out, so the file is its header alone: the structural metadata, every IFD
 and tag GDAL would write), and :func:`assemble_cog` copies that header, appends the tiles
 in GDAL's COG order (smallest overview first, each level's tiles row by row, each with
-GDAL's 4-byte size leader and its last 4 bytes repeated after it) and fills in the
-header's tile offsets and sizes. The tags, GeoTIFF keys, nodata, colour table and the
-layout GDAL reports (``LAYOUT=COG``) are GDAL's own.
+GDAL's 4-byte size leader and its last 4 bytes repeated after it, :func:`write_tile`) and
+fills in the header's tile offsets and sizes. Tiles encoded earlier and stored that way
+(:class:`Stored`) are copied in the kernel (:func:`copy_range`), not through Python. The
+tags, GeoTIFF keys, nodata, colour table and the layout GDAL reports (``LAYOUT=COG``) are
+GDAL's own.
 """
 
 from __future__ import annotations

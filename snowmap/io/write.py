@@ -1,7 +1,7 @@
 """Writing the product rasters of a run as Cloud-Optimized GeoTIFFs, all or nothing.
 
-:class:`OutputSet` streams windows into encoded tiles and tiled temporary GeoTIFFs in a
-staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
+:class:`OutputSet` streams windows (on writer threads) into encoded tiles and tiled
+temporary GeoTIFFs in a staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
 category names and a QGIS style when the ``with`` block ends without error, and only
 then renames the finished files into place::
 
@@ -203,23 +203,37 @@ class OutputSet:
 
     Notes
     -----
-    Each window written is also halved into every overview level of its product (the
-    top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the valid
-    pixels for continuous ones), staged in files of their own: the staged band is never
-    read back for them. A product written in windows that do not cover whole cells of the
-    coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
-    overviews from its staged band at the end instead. With ZSTD (the default) or no
-    compression, the full-resolution tiles of a window on the 512 px tile grid are encoded
-    as it is written (on :data:`snowmap.io.cog.ENCODERS` threads, floating-point predictor
-    on floats) and kept encoded in ``<name>.tiles``; only the other windows are staged.
-    On a clean exit of the ``with`` block the products are finished a few at a time:
-    GDAL's COG driver writes each file's header from a source without pixels, and
-    :func:`snowmap.io.cog.assemble_cog` appends the overviews' tiles, encoded then, and
-    the full-resolution ones (the other compressions: GDAL's COG driver encodes the staged
-    band and its overviews in one pass). No file can be written while the windows still
+    :meth:`write` hands each window to :data:`WRITERS` writer threads and returns: the
+    nodata fill, the value range, the halving into every overview level of its product
+    (the top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the
+    valid pixels for continuous ones), the encoding and the appending happen there, at
+    most :data:`WRITE_AHEAD_BYTES` of windows ahead (the caller then waits). A failure
+    there is raised, as an :class:`OutputError` like any other, at the next ``write`` or
+    at the commit.
+
+    With ZSTD (the default) or no compression every tile is encoded as the windows come
+    (floating-point predictor on floats) and appended to ``<name>.tiles`` already as the
+    COG stores it (GDAL's size leader, the data, its last 4 bytes): the full-resolution
+    tiles of a window on the 512 px tile grid at once, and each overview tile as soon as
+    the last window it covers is written. Until then an overview tile waits in memory:
+    about one row of tiles per overview level and product, for the 18 products of a
+    default run (52 bytes a pixel) ~91 MiB at 8192^2 px and ~195 MiB at 16384^2 in 1024
+    px windows (about twice that in windows under 1024 px, where the first level's tiles wait
+    too), whatever the height. GDAL's COG driver writes each file's header at the start
+    (:meth:`_make_template`, from a band of the product's metadata without pixels), and
+    on a clean exit of the ``with`` block :func:`snowmap.io.cog.assemble_cog` copies the
+    header and the stored tiles into the COG, in the COG's order, in the kernel
+    (:func:`os.copy_file_range`, runs of consecutive tiles at once), encoding only the
+    tiles of windows off the tile grid, which are staged. A product written in windows
+    that do not cover whole cells of the coarsest level (offsets and sizes not
+    multiples of ``2 ** levels``) gets the same overviews from its staged band at the
+    end instead. The other compressions stage every window, and its overview pieces in
+    files of their own (one per level and dtype), and GDAL's COG driver encodes the
+    staged band and its overviews in one pass. No file can be written while the windows still
     come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
-    level first, as COG readers and validators require). Each COG is checked (size, type,
-    CRS, COG layout, every tile of every level within the file).
+    level first, as COG readers and validators require). The products are finished a
+    few at a time; each COG is checked (size, type, CRS, COG layout, every tile of
+    every level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
@@ -237,8 +251,8 @@ class OutputSet:
     mode), the files are renamed into place one by one instead: each rename is atomic,
     but a kill during the renames can leave products of both sets.
 
-    ``write`` may be called from several threads (writes are serialised); memory stays
-    at one window per call whatever the raster size.
+    ``write`` may be called from several threads; memory stays flat whatever the raster
+    size (the windows ahead, and the overview tiles waiting, above).
     """
 
     def __init__(self, out_dir, grid, specs: Mapping[str, ProductSpec], tags: Mapping[str, object],
@@ -462,14 +476,21 @@ class OutputSet:
             if self._failure is None:
                 self._ahead_bytes += size
         self._raise_failure()
-        future = self._writers.submit(self._write_window, name, spec, window, values)
+        try:
+            _step(f"write {name}")
+            future = self._writers.submit(self._write_window, name, spec, window, values)
+        except BaseException as exc:
+            self._window_done(size, None)
+            if isinstance(exc, WRITE_ERRORS):
+                raise self._failed(exc) from None
+            raise
         future.add_done_callback(functools.partial(self._window_done, size))
 
     def _window_done(self, size, future) -> None:
         with self._ahead:
             self._ahead_bytes -= size
-            if not future.cancelled() and future.exception() is not None \
-                    and self._failure is None:
+            if future is not None and not future.cancelled() \
+                    and future.exception() is not None and self._failure is None:
                 self._failure = future.exception()
             self._ahead.notify_all()
 
@@ -497,7 +518,6 @@ class OutputSet:
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
-        _step(f"write {name}")
         store = self._stores.get(name)
         tiles = self._window_tiles(window, values) if store is not None else None
         if tiles is None:

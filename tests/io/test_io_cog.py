@@ -1,8 +1,11 @@
 """The COGs assembled from tiles encoded by snowmap.io.cog against GDAL's own COG driver:
 the same header to the byte (tile offsets and sizes aside), the same pixels at every level."""
 
+import errno
 import math
 import struct
+import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +29,7 @@ SPECS = {
     "flags": ProductSpec("uint16", 0, "out of range", "-", bitmask=True, bits=((1, "a"), (2, "b"))),
 }
 TAGS = {"vehicle": "m113", "created": "2024-01-01T00:00:00Z"}
+GRID_WINDOW = rasterio.windows.Window(0, 0, GRID.width, GRID.height)
 
 
 def full_band(name, rng):
@@ -149,3 +153,59 @@ def test_the_float_predictor_is_tiffs():
 def test_a_template_with_tiles_is_refused(tmp_path, both):
     with pytest.raises(ValueError, match="not a header alone"):
         cog.assemble_cog(both[1] / "speed.tif", tmp_path / "x.tif", [None] * 3, "zstd")
+
+
+def test_write_returns_before_its_window_is_encoded(tmp_path, monkeypatch):
+    # The caller's thread only hands the window over: the encoding waits here until the
+    # caller has returned from write().
+    returned = threading.Event()
+    waited = []
+    encode = write_module.encode_tile
+
+    def slow_encode(tile, compress):
+        waited.append(returned.wait(timeout=30))
+        return encode(tile, compress)
+
+    monkeypatch.setattr(write_module, "encode_tile", slow_encode)
+    with OutputSet(tmp_path, GRID, {"speed": SPECS["speed"]}, TAGS) as out:
+        out.write("speed", GRID_WINDOW, BANDS["speed"])
+        returned.set()
+    assert waited and all(waited)
+    with rasterio.open(tmp_path / "speed.tif") as ds:
+        assert ds.read(1).tobytes() == BANDS["speed"].tobytes()
+
+
+def test_tiles_copied_by_hand_where_copy_file_range_fails_give_the_same_files(both, tmp_path,
+                                                                            monkeypatch):
+    # Without copy_file_range (an old kernel, another file system), without room for more
+    # than one window ahead, and with windows smaller than a tile (every overview tile
+    # made of several windows): the same files, byte for byte.
+    def unavailable(*args):
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
+
+    monkeypatch.setattr(cog, "_copy_file_range", unavailable)
+    monkeypatch.setattr(write_module, "WRITE_AHEAD_BYTES", 0)
+    write(tmp_path / "by-hand", blocks(512))
+    write(tmp_path / "small", blocks(128))
+    for name in SPECS:
+        expected = (both[0] / f"{name}.tif").read_bytes()
+        assert (tmp_path / "by-hand" / f"{name}.tif").read_bytes() == expected
+        with rasterio.open(tmp_path / "small" / f"{name}.tif") as ds, \
+                rasterio.open(both[0] / f"{name}.tif") as ref:
+            for factor in (1, 2, 4):
+                shape = (-(-GRID.height // factor), -(-GRID.width // factor))
+                assert ds.read(1, out_shape=shape).tobytes() == ref.read(1, out_shape=shape).tobytes()
+
+
+def test_no_overview_file_is_staged_when_the_windows_stream(tmp_path, monkeypatch):
+    opened = []
+    real_open = write_module.rasterio.open
+
+    def spy(path, mode="r", **kw):
+        if mode == "w":
+            opened.append(Path(path).name)
+        return real_open(path, mode, **kw)
+
+    monkeypatch.setattr(write_module.rasterio, "open", spy)
+    write(tmp_path, blocks(512))
+    assert sorted(opened) == sorted([f"{n}.staged.tif" for n in SPECS] + [f"{n}.header.tif" for n in SPECS])

@@ -283,3 +283,28 @@ def test_a_one_pixel_strip_gives_valid_cogs(tmp_path, width, height):
     for name in SPECS:
         valid, errors, warnings = cog_validate(tmp_path / f"{name}.tif", quiet=True)
         assert valid and errors == [], errors
+
+
+@pytest.mark.parametrize("failing", [1, "last"])
+def test_a_failure_on_a_writer_thread_is_one_line_at_the_next_write_or_the_commit(
+        earlier, monkeypatch, failing):
+    # The windows are encoded and appended on writer threads: an I/O error there surfaces
+    # at the caller's next write, or at the commit for the last window.
+    folder, before = earlier
+    calls = []
+    encode = write_module.encode_tile
+
+    def failing_encode(tile, compress):
+        calls.append(tile.shape)
+        if len(calls) == (3 if failing == "last" else 1):  # one tile a product
+            raise OSError(errno.EIO, "Input/output error")
+        return encode(tile, compress)
+
+    monkeypatch.setattr(write_module, "encode_tile", failing_encode)
+    monkeypatch.setattr(write_module, "WRITERS", 1)  # the windows in order: "last" is the last
+    with pytest.raises(OutputError) as info:
+        write_set(folder, 2, specs=WIDER)
+    assert str(info.value) == (f"output folder '{folder}': writing the outputs failed "
+                               f"(Input/output error); nothing was replaced")
+    assert digest(folder) == before and not os.path.lexists(folder / "sinkage.tif")
+    assert [h for h in hidden(folder) if h.startswith((".snowmap-staging", ".snowmap-link"))] == []
