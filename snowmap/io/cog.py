@@ -39,7 +39,7 @@ ZSTD_LEVELS = {"f": -1, "i": 1, "u": 1}
 # Each file's tiles are encoded on ENCODERS threads, ENCODE_AHEAD tiles read at a time.
 ENCODERS = max(2, min(4, os.cpu_count() or 1))
 ENCODE_AHEAD = 4 * ENCODERS
-_compressors = threading.local()  # a zstandard compressor is not shared between threads
+_compressors = threading.local()  # a zstandard compressor (or a buffer) is not shared between threads
 
 _TILE_OFFSETS, _TILE_BYTE_COUNTS = 324, 325
 _LONG, _LONG8 = 4, 16
@@ -48,8 +48,7 @@ _LONG, _LONG8 = 4, 16
 def encode_tile(tile: np.ndarray, compress: str) -> bytes:
     """One tile's bytes as libtiff stores them: ZSTD after the floating-point predictor
     (TIFF predictor 3, along the rows) on float bands; ``none``: raw. Bytes are a tile
-    encoded already. ``tile`` may be a view into a window (rows not next to each other):
-    it is read where it is."""
+    encoded already. ``tile`` may be a view into a window (rows not next to each other)."""
     if isinstance(tile, bytes):
         return tile
     if tile.dtype.byteorder == ">":
@@ -58,22 +57,30 @@ def encode_tile(tile: np.ndarray, compress: str) -> bytes:
         return tile.tobytes()
     kind = tile.dtype.kind
     if kind == "f":
-        # Into this thread's buffer, reused tile after tile (zstd copies what it keeps).
-        buffers = getattr(_compressors, "buffers", None)
-        if buffers is None:
-            buffers = _compressors.buffers = {}
-        shape = (tile.shape[0], tile.shape[1] * tile.itemsize)
-        if shape not in buffers:
-            buffers[shape] = np.empty(shape, np.uint8)
-        data = float_predictor(tile, buffers[shape])
-    else:
-        data = np.ascontiguousarray(tile)
+        data = float_predictor(tile, _buffer((tile.shape[0], tile.shape[1] * tile.itemsize),
+                                             np.dtype(np.uint8)))
+    elif tile.flags.c_contiguous:
+        data = tile
+    else:  # a view into its window: its rows next to each other for zstd
+        data = _buffer(tile.shape, tile.dtype)
+        np.copyto(data, tile)
     compressors = getattr(_compressors, "by_kind", None)
     if compressors is None:
         compressors = _compressors.by_kind = {}
     if kind not in compressors:
         compressors[kind] = zstandard.ZstdCompressor(level=ZSTD_LEVELS[kind])
     return compressors[kind].compress(data)
+
+
+def _buffer(shape, dtype) -> np.ndarray:
+    """This thread's buffer of that shape and type, reused tile after tile (zstd copies
+    what it keeps): no fresh memory (and page faults) per tile."""
+    buffers = getattr(_compressors, "buffers", None)
+    if buffers is None:
+        buffers = _compressors.buffers = {}
+    if (shape, dtype) not in buffers:
+        buffers[shape, dtype] = np.empty(shape, dtype)
+    return buffers[shape, dtype]
 
 
 def float_predictor(tile: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

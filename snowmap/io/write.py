@@ -1209,9 +1209,14 @@ class _TileStore:
                 for tx in range(col // TILE, (col + cols - 1) // TILE + 1):
                     top, left = max(row, ty * TILE), max(col, tx * TILE)
                     bottom, right = min(row + rows, (ty + 1) * TILE), min(col + cols, (tx + 1) * TILE)
+                    pixels = min(TILE, height - ty * TILE) * min(TILE, width - tx * TILE)
                     entry = self._partial.get((level, ty, tx))
+                    if entry is None and (bottom - top) * (right - left) == pixels:
+                        # The whole tile in this piece: encoded from where it is.
+                        completed.append(((ty, tx), full_tile(piece[top - row:bottom - row,
+                                                                    left - col:right - col], TILE)))
+                        continue
                     if entry is None:
-                        pixels = min(TILE, height - ty * TILE) * min(TILE, width - tx * TILE)
                         entry = self._partial[level, ty, tx] = [np.zeros((TILE, TILE), self.dtype),
                                                                 pixels]
                     entry[0][top - ty * TILE:bottom - ty * TILE, left - tx * TILE:right - tx * TILE] = \
