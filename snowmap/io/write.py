@@ -468,7 +468,7 @@ class OutputSet:
             raise ValueError(f"{name}: array shape {values.shape} does not match {window}")
         if values.dtype.kind == "f" and np.dtype(spec.dtype).kind != "f":
             raise TypeError(f"{name}: float array for an integer band ({spec.dtype})")
-        size = values.size * np.dtype(spec.dtype).itemsize
+        size = values.nbytes  # held until its window is written
         with self._ahead:
             while (self._failure is None and self._ahead_bytes
                    and self._ahead_bytes + size > WRITE_AHEAD_BYTES):
