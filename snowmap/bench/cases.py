@@ -372,8 +372,8 @@ def raw_floor(inputs: FloorInputs, output: Path) -> float:
 
 # Where an OutputSet's time goes: the steps timed by io_floor_breakdown (seconds summed
 # over the threads that finish the products in parallel).
-BREAKDOWN_STEPS = (("_assemble", "the COGs: GDAL's header, the overviews' tiles encoded, every "
-                                 "tile copied in COG order"),
+BREAKDOWN_STEPS = (("_assemble", "the COGs: GDAL's header (made at the start), every tile, "
+                                 "encoded as the windows came, copied in COG order"),
                    ("_verify", "check of every tile of every level"),
                    ("_fsync", "fsync of the set"))
 
@@ -494,8 +494,8 @@ def end_to_end(scenes: dict[int, tuple[Path, Path]], work: Path) -> Section:
         "",
         "| step | " + " | ".join(f"{s}^2 [s]" for s in rows) + " |",
         "|---|" + "---|" * len(rows),
-        "| reading the inputs, the windows' tiles encoded (ZSTD) and their overviews staged "
-        "(uncompressed) | "
+        "| reading the inputs, the windows' tiles and their overviews' tiles encoded (ZSTD) on "
+        "the writer threads | "
         + " | ".join(f"{r['steps']['windows']:.1f}" for r in rows.values()) + " |",
         *[f"| {label} | " + " | ".join(f"{r['steps'][key]:.1f}" for r in rows.values()) + " |"
           for key, label in BREAKDOWN_STEPS],
