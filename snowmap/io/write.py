@@ -49,8 +49,7 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import (ASSEMBLED, ENCODERS, Stored, assemble_cog, encode_tile, full_tile,
-                            tiles_of, write_tile)
+from snowmap.io.cog import ASSEMBLED, ENCODERS, Stored, assemble_cog, encode_tile, full_tile, tiles_of, write_tile
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
