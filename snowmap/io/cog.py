@@ -72,6 +72,18 @@ def encode_tile(tile: np.ndarray, compress: str) -> bytes:
     return compressors[kind].compress(data)
 
 
+def decode_tile(data: bytes, dtype, compress: str, tile: int) -> np.ndarray:
+    """The ``tile`` x ``tile`` tile of ``dtype`` that :func:`encode_tile` encoded as ``data``."""
+    dtype = np.dtype(dtype).newbyteorder("<")
+    raw = data if compress == "none" else zstandard.ZstdDecompressor().decompress(data)
+    if compress == "none" or dtype.kind != "f":
+        return np.frombuffer(raw, dtype).reshape(tile, tile)
+    # The predictor undone: each row's bytes summed up (mod 256), then regrouped by sample.
+    planes = np.cumsum(np.frombuffer(raw, np.uint8).reshape(tile, tile * dtype.itemsize), axis=1,
+                       dtype=np.uint8).reshape(tile, dtype.itemsize, tile)
+    return np.ascontiguousarray(planes[:, ::-1, :].transpose(0, 2, 1)).view(dtype).reshape(tile, tile)
+
+
 def _buffer(shape, dtype) -> np.ndarray:
     """This thread's buffer of that shape and type, reused tile after tile (zstd copies
     what it keeps): no fresh memory (and page faults) per tile."""

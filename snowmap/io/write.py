@@ -49,7 +49,17 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import ASSEMBLED, ENCODERS, Stored, assemble_cog, encode_tile, full_tile, tiles_of, write_tile
+from snowmap.io.cog import (
+    ASSEMBLED,
+    ENCODERS,
+    Stored,
+    assemble_cog,
+    decode_tile,
+    encode_tile,
+    full_tile,
+    tiles_of,
+    write_tile,
+)
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -226,7 +236,7 @@ class OutputSet:
     tiles of windows off the tile grid, which are staged. A product written in windows
     that do not cover whole cells of the coarsest level (offsets and sizes not
     multiples of ``2 ** levels``) gets the same overviews from its staged band at the
-    end instead. The other compressions stage every window, and its overview pieces in
+    end instead (with the tiles streamed before decoded back into it). The other compressions stage every window, and its overview pieces in
     files of their own (one per level and dtype), and GDAL's COG driver encodes the
     staged band and its overviews in one pass. No file can be written while the windows still
     come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
@@ -862,7 +872,10 @@ class OutputSet:
         own = []  # files of this product alone
         try:
             if name not in self._streamed:  # from the staged band
-                own = _write_overviews(staged, spec, self._overviews)
+                store = self._stores.get(name)
+                streamed = (_stored_overlay(store.path, store.index[0], spec.dtype, self.compress)
+                            if store is not None and store.index[0] else None)
+                own = _write_overviews(staged, spec, self._overviews, streamed)
                 bands = [(path, 1) for path in own]
             elif self._assembled:  # encoded as the windows came, in <name>.tiles
                 bands = None
@@ -1341,10 +1354,36 @@ def _cell_mean(total, count, nodata, rounded):
     return total / count
 
 
-def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
+def _stored_overlay(path: Path, index, dtype, compress):
+    """``overlay(values, row)``: the full-resolution tiles stored in ``path`` (``index``:
+    (row, col) -> (offset, size)), decoded, put into ``values``, the rows from ``row`` of
+    a staged band (which lacks them), in whole rows of tiles."""
+    def overlay(values, row):
+        height, width = values.shape
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            for ty in range(row // TILE, (row + height - 1) // TILE + 1):
+                for tx in range(-(-width // TILE)):
+                    if (ty, tx) not in index:
+                        continue
+                    offset, size = index[ty, tx]
+                    data = os.pread(fd, size, offset + 4)  # after its size leader
+                    if len(data) != size:
+                        raise OSError(errno.EIO, f"{path}: tile {ty}, {tx} is cut off")
+                    y, x = ty * TILE - row, tx * TILE
+                    h, w = min(TILE, height - y), min(TILE, width - x)
+                    values[y:y + h, x:x + w] = decode_tile(data, dtype, compress, TILE)[:h, :w]
+        finally:
+            os.close(fd)
+    return overlay
+
+
+def _write_overviews(staged: Path, spec: ProductSpec, count: int, streamed=None) -> list[Path]:
     """Write ``count`` overviews of ``staged`` (each half the previous one) to files next
     to it, in one pass over it in strips of rows; their paths, largest first. For a
-    product whose windows did not allow computing them as they were written."""
+    product whose windows did not allow computing them as they were written; ``streamed``
+    puts the tiles its windows streamed (not in ``staged``) into each strip
+    (:func:`_stored_overlay`)."""
     if count == 0:
         return []
     paths = [staged.with_name(f"{staged.stem}.ovr{k}.tif") for k in range(1, count + 1)]
@@ -1358,6 +1397,8 @@ def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
         try:
             for row in range(0, src.height, strip):
                 values = src.read(1, window=Window(0, row, src.width, min(strip, src.height - row)))
+                if streamed is not None:
+                    streamed(values, row)
                 for level, out in enumerate(outs, 1):
                     values = _halve(values, spec)
                     out.write(values, 1, window=Window(0, row >> level, values.shape[1],

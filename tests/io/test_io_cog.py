@@ -209,3 +209,27 @@ def test_no_overview_file_is_staged_when_the_windows_stream(tmp_path, monkeypatc
     monkeypatch.setattr(write_module.rasterio, "open", spy)
     write(tmp_path, blocks(512))
     assert sorted(opened) == sorted([f"{n}.staged.tif" for n in SPECS] + [f"{n}.header.tif" for n in SPECS])
+
+
+def test_overviews_from_the_staged_band_take_the_streamed_tiles_too(both, tmp_path):
+    # A first window on the tile grid streams its tiles (not staged); a later one cuts the
+    # coarsest level's cells, so the overviews come from the staged band at the end: the
+    # streamed tiles are decoded back into it, and the overviews are the streamed set's.
+    first = rasterio.windows.Window(0, 0, 512, 512)
+    rest = [rasterio.windows.Window(512, 0, 301, 512), rasterio.windows.Window(813, 0, GRID.width - 813, 512),
+            rasterio.windows.Window(0, 512, GRID.width, GRID.height - 512)]
+    for compress in ("zstd", "none"):
+        write(tmp_path / compress, [first, *rest], compress=compress)
+        for name in SPECS:
+            for level in range(2):
+                with rasterio.open(tmp_path / compress / f"{name}.tif", overview_level=level) as ds, \
+                        rasterio.open(both[0] / f"{name}.tif", overview_level=level) as ref:
+                    assert ds.read(1).tobytes() == ref.read(1).tobytes()
+
+
+@pytest.mark.parametrize("dtype", ["float32", "float64", "uint8", "uint16"])
+def test_a_decoded_tile_is_the_tile_encoded(dtype):
+    tile = np.random.default_rng(5).normal(100, 30, (512, 512)).astype(dtype)
+    for compress in ("zstd", "none"):
+        decoded = cog.decode_tile(cog.encode_tile(tile, compress), dtype, compress, 512)
+        assert decoded.tobytes() == tile.tobytes()
