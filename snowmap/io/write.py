@@ -236,9 +236,10 @@ class OutputSet:
     tiles of windows off the tile grid, which are staged. A product written in windows
     that do not cover whole cells of the coarsest level (offsets and sizes not
     multiples of ``2 ** levels``) gets the same overviews from its staged band at the
-    end instead (with the tiles streamed before decoded back into it). The other compressions stage every window, and its overview pieces in
-    files of their own (one per level and dtype), and GDAL's COG driver encodes the
-    staged band and its overviews in one pass. No file can be written while the windows still
+    end instead (with the tiles streamed before decoded back into it). The other
+    compressions stage every window, and its overview pieces in files of their own (one
+    per level and dtype), and GDAL's COG driver encodes the staged band and its
+    overviews in one pass. No file can be written while the windows still
     come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
     level first, as COG readers and validators require). The products are finished a
     few at a time; each COG is checked (size, type, CRS, COG layout, every tile of
