@@ -1,7 +1,7 @@
 """Writing the product rasters of a run as Cloud-Optimized GeoTIFFs, all or nothing.
 
-:class:`OutputSet` streams windows into encoded tiles and tiled temporary GeoTIFFs in a
-staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
+:class:`OutputSet` streams windows (on writer threads) into encoded tiles and tiled
+temporary GeoTIFFs in a staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
 category names and a QGIS style when the ``with`` block ends without error, and only
 then renames the finished files into place::
 
@@ -49,7 +49,17 @@ from rasterio.transform import Affine
 from rasterio.windows import Window
 
 from snowmap.errors import UserError
-from snowmap.io.cog import ASSEMBLED, ENCODERS, assemble_cog, encode_tile, full_tile, tiles_of
+from snowmap.io.cog import (
+    ASSEMBLED,
+    ENCODERS,
+    Stored,
+    assemble_cog,
+    decode_tile,
+    encode_tile,
+    full_tile,
+    tiles_of,
+    write_tile,
+)
 from snowmap.io.compression import COMPRESSIONS, DEFAULT_COMPRESS
 from snowmap.io.styles import RAMPS, bitmask_qml, paletted_qml, pseudocolor_qml, ramp_stops
 
@@ -76,6 +86,11 @@ CURRENT = ".snowmap-current"        # link to the committed set; every final nam
 LINK_PREFIX = ".snowmap-link-"      # a final name's link before it is renamed into place
 LOCK_FILE = ".snowmap.lock"
 COG_CONVERSIONS = max(2, min(4, os.cpu_count() or 1))  # products finished at once
+# The windows are written (nodata, range, halving, encoding, appending) on WRITERS threads
+# while the caller computes the next ones, up to WRITE_AHEAD_BYTES of windows handed over
+# and not yet written (the caller then waits): memory stays flat.
+WRITERS = ENCODERS
+WRITE_AHEAD_BYTES = 128 << 20
 # What a failing write raises: the OS, rasterio, or GDAL's own error (e.g. a TIFF
 # directory that cannot be written when a staged file is closed on a full disk).
 WRITE_ERRORS = (OSError, rasterio.errors.RasterioError, CPLE_BaseError)
@@ -197,23 +212,38 @@ class OutputSet:
 
     Notes
     -----
-    Each window written is also halved into every overview level of its product (the
-    top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the valid
-    pixels for continuous ones), staged in files of their own: the staged band is never
-    read back for them. A product written in windows that do not cover whole cells of the
-    coarsest level (offsets and sizes not multiples of ``2 ** levels``) gets the same
-    overviews from its staged band at the end instead. With ZSTD (the default) or no
-    compression, the full-resolution tiles of a window on the 512 px tile grid are encoded
-    as it is written (on :data:`snowmap.io.cog.ENCODERS` threads, floating-point predictor
-    on floats) and kept encoded in ``<name>.tiles``; only the other windows are staged.
-    On a clean exit of the ``with`` block the products are finished a few at a time:
-    GDAL's COG driver writes each file's header from a source without pixels, and
-    :func:`snowmap.io.cog.assemble_cog` appends the overviews' tiles, encoded then, and
-    the full-resolution ones (the other compressions: GDAL's COG driver encodes the staged
-    band and its overviews in one pass). No file can be written while the windows still
+    :meth:`write` hands each window to :data:`WRITERS` writer threads and returns: the
+    nodata fill, the value range, the halving into every overview level of its product
+    (the top-left pixel of each 2 x 2 for categorical and bitmask bands, the mean of the
+    valid pixels for continuous ones), the encoding and the appending happen there, at
+    most :data:`WRITE_AHEAD_BYTES` of windows ahead (the caller then waits). A failure
+    there is raised, as an :class:`OutputError` like any other, at the next ``write`` or
+    at the commit.
+
+    With ZSTD (the default) or no compression every tile is encoded as the windows come
+    (floating-point predictor on floats) and appended to ``<name>.tiles`` already as the
+    COG stores it (GDAL's size leader, the data, its last 4 bytes): the full-resolution
+    tiles of a window on the 512 px tile grid at once, and each overview tile as soon as
+    the last window it covers is written. Until then an overview tile waits in memory:
+    about one row of tiles per overview level and product, for the 18 products of a
+    default run (52 bytes a pixel) ~91 MiB at 8192^2 px and ~195 MiB at 16384^2 in 1024
+    px windows (about twice that in windows under 1024 px, where the first level's tiles wait
+    too), whatever the height. GDAL's COG driver writes each file's header at the start
+    (:meth:`_make_template`, from a band of the product's metadata without pixels), and
+    on a clean exit of the ``with`` block :func:`snowmap.io.cog.assemble_cog` copies the
+    header and the stored tiles into the COG, in the COG's order, in the kernel
+    (:func:`os.copy_file_range`, runs of consecutive tiles at once), encoding only the
+    tiles of windows off the tile grid, which are staged. A product written in windows
+    that do not cover whole cells of the coarsest level (offsets and sizes not
+    multiples of ``2 ** levels``) gets the same overviews from its staged band at the
+    end instead (with the tiles streamed before decoded back into it). The other
+    compressions stage every window, and its overview pieces in files of their own (one
+    per level and dtype), and GDAL's COG driver encodes the staged band and its
+    overviews in one pass. No file can be written while the windows still
     come: a COG stores the overviews' tiles ahead of the full-resolution ones (smallest
-    level first, as COG readers and validators require). Each COG is checked (size, type,
-    CRS, COG layout, every tile of every level within the file).
+    level first, as COG readers and validators require). The products are finished a
+    few at a time; each COG is checked (size, type, CRS, COG layout, every tile of
+    every level within the file).
     :meth:`rasters_written` starts this before the ``with`` block ends. The staging folder then becomes the set folder
     ``.snowmap-set-*``, every final name becomes a relative link
     ``<name> -> .snowmap-current/<name>`` (unchanged when it already is one) and the link
@@ -231,8 +261,8 @@ class OutputSet:
     mode), the files are renamed into place one by one instead: each rename is atomic,
     but a kill during the renames can leave products of both sets.
 
-    ``write`` may be called from several threads (writes are serialised); memory stays
-    at one window per call whatever the raster size.
+    ``write`` may be called from several threads; memory stays flat whatever the raster
+    size (the windows ahead, and the overview tiles waiting, above).
     """
 
     def __init__(self, out_dir, grid, specs: Mapping[str, ProductSpec], tags: Mapping[str, object],
@@ -291,20 +321,27 @@ class OutputSet:
             groups.setdefault(spec.dtype, []).append(name)
         self._band = {name: (dtype, band) for dtype, names in groups.items()
                       for band, name in enumerate(names, 1)}
-        self._levels: dict[str, list] = {}     # dtype -> open level files while writing
+        self._levels: dict[str, list] = {}     # dtype -> open level files (GDAL's compressions)
         self._unfinished = {dtype: len(names) for dtype, names in groups.items()}
         self._streamed = set(self.specs) if self._overviews else set()
         self._written = dict.fromkeys(self.specs, 0)
         self._range: dict[str, tuple[float, float]] = {}
         self._pool: ThreadPoolExecutor | None = None  # finishing the rasters
         self._jobs: dict[str, object] | None = None
-        # Full-resolution tiles encoded as their windows come (the assembled compressions,
-        # windows on the tile grid): appended to ``<name>.tiles``, {(row, col): (offset,
-        # size)} each; the staged band holds only the others (it is sparse).
-        self._streams = compress in ASSEMBLED
-        self._tiles: dict[str, dict[tuple[int, int], tuple[int, int]]] = {n: {} for n in self.specs}
-        self._tile_files: dict[str, object] = {}
-        self._encoders: ThreadPoolExecutor | None = None
+        # The assembled compressions: every tile encoded as its windows come, into
+        # ``<name>.tiles`` (a :class:`_TileStore`): the full-resolution ones of windows on
+        # the tile grid (the staged band holds only the others: it is sparse), and each
+        # overview tile once the windows covering it are written.
+        self._assembled = compress in ASSEMBLED
+        self._stores: dict[str, _TileStore] = {}
+        self._product_locks = {name: threading.Lock() for name in self.specs}  # its staged band
+        # The windows handed to the writer threads: bytes not written yet, the first failure.
+        self._writers: ThreadPoolExecutor | None = None
+        self._ahead = threading.Condition()
+        self._ahead_bytes = 0
+        self._failure: BaseException | None = None
+        self._synced: set[Path] = set()  # COGs fsynced already
+        self._templates: dict[str, object] = {}  # name -> future of its COG's header
 
     @property
     def paths(self) -> dict[str, Path]:
@@ -365,14 +402,19 @@ class OutputSet:
             raise self._unwritable(exc.strerror) from None
         try:
             self._links = _symlinks_work(self._staging)
+            sizes = _level_sizes(self.grid.width, self.grid.height, self._overviews)
             for name, spec in self.specs.items():
                 self._datasets[name] = self._open_staged(name, spec)
-                if self._streams:
-                    self._tile_files[name] = open(self._staging / f"{name}.tiles", "wb")
-            if self._streams:
-                self._encoders = ThreadPoolExecutor(ENCODERS)
-            for dtype, count in self._unfinished.items():
-                self._levels[dtype] = self._open_levels(dtype, count)
+                if self._assembled:
+                    self._stores[name] = _TileStore(self._staging / f"{name}.tiles", spec.dtype,
+                                                    sizes)
+            self._writers = ThreadPoolExecutor(WRITERS, thread_name_prefix="snowmap-write")
+            if self._assembled:  # the COGs' headers, while the first windows are computed
+                self._templates = {name: self._writers.submit(self._make_template, name, spec)
+                                   for name, spec in self.specs.items()}
+            if not self._assembled:
+                for dtype, count in self._unfinished.items():
+                    self._levels[dtype] = self._open_levels(dtype, count)
         except BaseException as exc:
             self._discard()
             self._release_lock(remove_file=bool(self._created))
@@ -423,7 +465,11 @@ class OutputSet:
                 return
 
     def write(self, name: str, window, array) -> None:
-        """Write one window of product ``name``; NaN becomes the band's nodata value."""
+        """Write one window of product ``name``; NaN becomes the band's nodata value.
+
+        The window is written on a writer thread after this returns: ``array`` must not
+        be changed afterwards. A failure of an earlier window is raised here (or at the
+        commit)."""
         spec = self.specs[name]
         if self._jobs is not None:
             raise RuntimeError(f"{name}: written after rasters_written()")
@@ -432,34 +478,83 @@ class OutputSet:
             raise ValueError(f"{name}: array shape {values.shape} does not match {window}")
         if values.dtype.kind == "f" and np.dtype(spec.dtype).kind != "f":
             raise TypeError(f"{name}: float array for an integer band ({spec.dtype})")
+        size = values.nbytes  # held until its window is written
+        with self._ahead:
+            while (self._failure is None and self._ahead_bytes
+                   and self._ahead_bytes + size > WRITE_AHEAD_BYTES):
+                self._ahead.wait()
+            if self._failure is None:
+                self._ahead_bytes += size
+        self._raise_failure()
+        try:
+            _step(f"write {name}")
+            future = self._writers.submit(self._write_window, name, spec, window, values)
+        except BaseException as exc:
+            self._window_done(size, None)
+            if isinstance(exc, WRITE_ERRORS):
+                raise self._failed(exc) from None
+            raise
+        future.add_done_callback(functools.partial(self._window_done, size))
+
+    def _window_done(self, size, future) -> None:
+        with self._ahead:
+            self._ahead_bytes -= size
+            if future is not None and not future.cancelled() \
+                    and future.exception() is not None and self._failure is None:
+                self._failure = future.exception()
+            self._ahead.notify_all()
+
+    def _raise_failure(self) -> None:
+        """Raise the first failure of a window written on a writer thread, if any."""
+        failure = self._failure
+        if failure is None:
+            return
+        if isinstance(failure, WRITE_ERRORS):
+            raise self._failed(failure) from None
+        raise failure
+
+    def _drain(self, cancel: bool = False) -> None:
+        """Wait for the windows handed to the writer threads; ``cancel`` (or after a
+        failure): the ones not started are dropped."""
+        if self._writers is not None:
+            self._writers.shutdown(wait=True, cancel_futures=cancel or self._failure is not None)
+            self._writers = None
+
+    def _write_window(self, name, spec, window, values) -> None:
+        """Write one window (on a writer thread): its nodata and range, its full-resolution
+        tiles, its share of every overview level."""
         values = values.astype(spec.dtype, copy=False)
         if values.dtype.kind == "f" and not math.isnan(spec.nodata):
             values = np.where(np.isnan(values), values.dtype.type(spec.nodata), values)
         if not spec.categorical:
             self._update_range(name, values, spec)
+        store = self._stores.get(name)
+        tiles = self._window_tiles(window, values) if store is not None else None
+        if tiles is None:
+            with self._product_locks[name]:
+                self._datasets[name].write(values, 1, window=window)
+        else:
+            for cell, tile in tiles:
+                store.append(0, cell, encode_tile(tile, self.compress))
         # Once a product's overviews come from its staged band, its windows need no halving.
         pieces = self._overview_pieces(window, values, spec) if name in self._streamed else None
-        tiles = self._encoded_tiles(window, values) if self._streams else None
-        with self._lock:
-            try:
-                _step(f"write {name}")
-                if tiles is None:
-                    self._datasets[name].write(values, 1, window=window)
-                else:
-                    out, index = self._tile_files[name], self._tiles[name]
-                    for cell, data in tiles:
-                        index[cell] = (out.tell(), len(data))
-                        out.write(data)
-                if pieces is None:
-                    self._streamed.discard(name)
-                elif name in self._streamed:
+        if pieces is None:
+            with self._lock:
+                self._streamed.discard(name)
+        elif store is not None:
+            for k, piece in enumerate(pieces, 1):
+                for cell, tile in store.fill(k, int(window.col_off) >> k,
+                                             int(window.row_off) >> k, piece):
+                    store.append(k, cell, encode_tile(tile, self.compress))
+        else:
+            with self._lock:  # the level files hold a band per product of a dtype
+                if name in self._streamed:
                     dtype, band = self._band[name]
                     for k, (out, piece) in enumerate(zip(self._levels[dtype], pieces), 1):
                         out.write(piece, band, window=Window(int(window.col_off) >> k,
                                                              int(window.row_off) >> k,
                                                              piece.shape[1], piece.shape[0]))
-            except WRITE_ERRORS as exc:
-                raise self._failed(exc) from None
+        with self._lock:
             self._written[name] += values.size
 
     def write_json(self, filename: str, obj) -> None:
@@ -499,11 +594,13 @@ class OutputSet:
         return OutputError(f"output folder '{self.out_dir}': writing the outputs failed "
                            f"({reason}); nothing was replaced")
 
-    def _open_staged(self, name, spec):
+    def _open_staged(self, name, spec, path=None):
+        """The staged band of product ``name`` (at ``path``: another file of its metadata)."""
         options = {**STAGING_OPTIONS, **self._staging_options()}
-        if self._streams:  # a tile no window wrote here (it was streamed) takes no space
+        if self._assembled:  # a tile no window wrote here (it was streamed) takes no space
             options["sparse_ok"] = True
-        ds = rasterio.open(self._staging / f"{name}.staged.tif", "w", width=self.grid.width,
+        path = path or self._staging / f"{name}.staged.tif"
+        ds = rasterio.open(path, "w", width=self.grid.width,
                            height=self.grid.height, count=1, dtype=spec.dtype, nodata=spec.nodata,
                            crs=self.grid.crs, transform=self.grid.transform, **options)
         ds.set_band_description(1, spec.description)
@@ -569,18 +666,16 @@ class OutputSet:
             pieces.append(values)
         return pieces
 
-    def _encoded_tiles(self, window, values) -> list | None:
-        """The full-resolution tiles of one window, encoded on the encoder threads:
-        [((row, col), bytes)], or None when the window is not on the tile grid."""
+    def _window_tiles(self, window, values) -> list | None:
+        """The full-resolution tiles of one window, [((row, col), tile)] (edge tiles
+        padded), or None when the window is not on the tile grid."""
         col, row = int(window.col_off), int(window.row_off)
         height, width = values.shape
         if col % TILE or row % TILE or (width % TILE and col + width != self.grid.width) \
                 or (height % TILE and row + height != self.grid.height):
             return None
-        cells = [(y, x) for y in range(0, height, TILE) for x in range(0, width, TILE)]
-        tiles = [full_tile(values[y:y + TILE, x:x + TILE], TILE) for y, x in cells]
-        encoded = self._encoders.map(encode_tile, tiles, [self.compress] * len(tiles))
-        return list(zip([((row + y) // TILE, (col + x) // TILE) for y, x in cells], encoded))
+        return [(((row + y) // TILE, (col + x) // TILE), full_tile(values[y:y + TILE, x:x + TILE], TILE))
+                for y in range(0, height, TILE) for x in range(0, width, TILE)]
 
     def _finished(self, name) -> None:
         """A product is converted (or failed): the last of its dtype frees their overviews."""
@@ -624,6 +719,8 @@ class OutputSet:
             raise self._failed(exc) from None
 
     def _start_finishing(self):
+        self._drain()
+        self._raise_failure()
         self._close_staged()
         total = self.grid.width * self.grid.height
         for name, count in self._written.items():
@@ -634,8 +731,9 @@ class OutputSet:
             # only logged: a tile it could not write would read back as zeros.
             dtype, band = self._band[name]
             # The tiles streamed to <name>.tiles are not in the staged band.
-            files = [(self._staging / f"{name}.staged.tif", 1, self._tiles[name])]
-            if name in self._streamed:
+            streamed = self._stores[name].index[0] if self._assembled else {}
+            files = [(self._staging / f"{name}.staged.tif", 1, streamed)]
+            if name in self._streamed and not self._assembled:
                 files += [(path, band, ()) for path in self._level_paths(dtype)]
             for staged, bidx, streamed in files:
                 with rasterio.open(staged) as ds:
@@ -660,7 +758,8 @@ class OutputSet:
             (self._staging / f"{name}.qml").write_text(self._style(name, spec), encoding="utf-8")
         _step("verified")
         for path in self._staging.iterdir():
-            _fsync(path)
+            if path not in self._synced:
+                _fsync(path)
         if self._links:
             self._commit_by_link()
         else:
@@ -773,26 +872,26 @@ class OutputSet:
         source = self._staging / f"{name}.vrt"
         own = []  # files of this product alone
         try:
-            if name in self._streamed:  # computed from the windows
+            if name not in self._streamed:  # from the staged band
+                store = self._stores.get(name)
+                streamed = (_stored_overlay(store.path, store.index[0], spec.dtype, self.compress)
+                            if store is not None and store.index[0] else None)
+                own = _write_overviews(staged, spec, self._overviews, streamed)
+                bands = [(path, 1) for path in own]
+            elif self._assembled:  # encoded as the windows came, in <name>.tiles
+                bands = None
+            else:  # computed from the windows, in the level files
                 dtype, band = self._band[name]
                 bands = [(path, band) for path in self._level_paths(dtype)]
-            else:
-                own = _write_overviews(staged, spec, self._overviews)
-                bands = [(path, 1) for path in own]
-            options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
-            if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
-                options["PREDICTOR"] = "FLOATING_POINT"
-            # AUTO takes the source's overviews as they are; NONE where there are none.
-            options["OVERVIEWS"] = "AUTO" if bands else "NONE"
-            if self.compress in ASSEMBLED:
-                own += self._assemble(name, spec, [(staged, 1), *bands], cog, options)
+            if self._assembled:
+                own += self._assemble(name, staged, bands, cog)
             else:
                 # GDAL copies an overview's whole dataset: a one-band VRT of each level
                 levels = [_band_vrt(path, band, self._staging / f"{name}.ovr{k}.vrt")
                           for k, (path, band) in enumerate(bands, 1)]
                 own += levels
                 _source_vrt(staged, source, spec.categories, levels)
-                rasterio.shutil.copy(source, cog, driver="COG", **options)
+                rasterio.shutil.copy(source, cog, driver="COG", **self._cog_options(spec))
         finally:
             for path in (source, staged, *own):  # free the disk before the next product
                 with contextlib.suppress(FileNotFoundError):
@@ -801,28 +900,52 @@ class OutputSet:
         _step(f"converted {name}")
         self._verify(name, spec, cog)
         _fsync(cog)  # now, on this thread, while other products are compressed
+        self._synced.add(cog)
 
-    def _assemble(self, name, spec, bands, cog, options) -> list[Path]:
-        """Write ``cog`` from the staged band and its overview bands (``(path, band)``
-        each, largest first) with :func:`snowmap.io.cog.assemble_cog`: GDAL's COG driver
-        writes the header from a source without pixels, the tiles are encoded here; the
-        files it made."""
-        source = self._staging / f"{name}.vrt"
+    def _cog_options(self, spec) -> dict:
+        options = {**COG_OPTIONS, **COMPRESSIONS[self.compress]}
+        if np.dtype(spec.dtype).kind == "f" and self.compress != "none":
+            options["PREDICTOR"] = "FLOATING_POINT"
+        # AUTO takes the source's overviews as they are; NONE where there are none.
+        options["OVERVIEWS"] = "AUTO" if self._overviews else "NONE"
+        return options
+
+    def _make_template(self, name, spec) -> list[Path]:
+        """GDAL's COG of product ``name`` without its tiles (the header the COG gets), from
+        a band of its metadata alone (no pixel: GDAL finds every tile empty); made on a
+        writer thread while the first windows are computed. The files it made, the
+        template first."""
+        source = self._staging / f"{name}.header.tif"
+        self._open_staged(name, spec, source).close()
+        vrt = self._staging / f"{name}.vrt"
         template = self._staging / f"{name}.template.tif"
-        empty = _source_vrt(bands[0][0], source, spec.categories, [], empty=True)
-        made = [template, *empty, self._staging / f"{name}.tiles"]
-        rasterio.shutil.copy(source, template, driver="COG", SPARSE_OK=True, **options)
+        made = [template, source, vrt, *_source_vrt(source, vrt, spec.categories, [], empty=True)]
+        rasterio.shutil.copy(vrt, template, driver="COG", SPARSE_OK=True, **self._cog_options(spec))
+        return made
+
+    def _assemble(self, name, staged, bands, cog) -> list[Path]:
+        """Write ``cog`` with :func:`snowmap.io.cog.assemble_cog`: the header is GDAL's
+        (:meth:`_make_template`); the tiles are the product's :class:`_TileStore`'s,
+        copied as they are, and those of the staged band and of the overview bands
+        ``bands`` (``(path, band)`` each, largest first; None: every overview is in the
+        store), encoded here; the files it made."""
+        made = self._templates[name].result()
+        template = made[0]
+        store = self._stores[name]
+        made.append(store.path)
         with contextlib.ExitStack() as stack:
             levels = []
-            for path, band in bands:
+            for path, band in [(staged, 1), *(bands or [])]:
                 ds = stack.enter_context(rasterio.open(path))
                 fd = os.open(path, os.O_RDONLY)
                 stack.callback(os.close, fd)
                 levels.append(_level_tiles(ds, band, fd))
-            if streamed := self._tiles[name]:
-                fd = os.open(self._staging / f"{name}.tiles", os.O_RDONLY)
-                stack.callback(os.close, fd)
-                levels[0] = functools.partial(_streamed_tile, streamed, fd, levels[0])
+            fd = os.open(store.path, os.O_RDONLY)
+            stack.callback(os.close, fd)
+            if store.index[0]:
+                levels[0] = functools.partial(_streamed_tile, store.index[0], fd, levels[0])
+            if bands is None:
+                levels += [functools.partial(_stored_tile, index, fd) for index in store.index[1:]]
             assemble_cog(template, cog, levels, self.compress)
         sidecar = template.with_name(template.name + ".aux.xml")  # the category names
         if sidecar.exists():
@@ -873,14 +996,11 @@ class OutputSet:
     def _close_staged(self):
         """Close every staged file (GDAL writes its last blocks then), then raise the
         first failure."""
+        self._drain()
         datasets, self._datasets = self._datasets, {}
         levels, self._levels = [ds for files in self._levels.values() for ds in files], {}
-        tile_files, self._tile_files = self._tile_files, {}
-        if self._encoders is not None:
-            self._encoders.shutdown()
-            self._encoders = None
         failure = None
-        for ds in [*datasets.values(), *levels, *tile_files.values()]:
+        for ds in [*datasets.values(), *levels, *self._stores.values()]:
             try:
                 ds.close()
             except WRITE_ERRORS as exc:
@@ -896,6 +1016,7 @@ class OutputSet:
 
     def _discard(self):
         self._stop_finishing()  # before the files go
+        self._drain(cancel=True)
         try:
             with contextlib.suppress(*WRITE_ERRORS):  # the files are deleted anyway
                 self._close_staged()
@@ -1064,16 +1185,79 @@ def _source_vrt(staged, vrt, categories, levels, empty=False):
     return written
 
 
+class _TileStore:
+    """One product's tiles encoded as its windows come, in one file (``path``) as a COG
+    stores them (:func:`snowmap.io.cog.write_tile`), appended from several threads.
+
+    ``index[k]`` is ``{(row, col): (offset, size)}`` of level k's tiles there (0 the full
+    resolution). An overview tile is filled in memory by the windows it covers
+    (:meth:`fill`) and appended once the last of them is written."""
+
+    def __init__(self, path: Path, dtype: str, sizes: list[tuple[int, int]]):
+        self.path = path
+        self.dtype = np.dtype(dtype)
+        self.sizes = sizes  # (width, height) of each overview level
+        self.index: list[dict[tuple[int, int], tuple[int, int]]] = [{} for _ in range(len(sizes) + 1)]
+        self._partial: dict[tuple[int, int, int], list] = {}  # (level, row, col) -> [tile, px to go]
+        self._end = 0
+        self._lock = threading.Lock()
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
+
+    def append(self, level: int, cell: tuple[int, int], data: bytes) -> None:
+        with self._lock:
+            at = self._end
+            self._end += len(data) + 8
+        write_tile(self._fd, at, data)  # at its own place: no lock held while writing
+        with self._lock:
+            self.index[level][cell] = (at, len(data))
+
+    def fill(self, level: int, col: int, row: int, piece: np.ndarray) -> list:
+        """Copy ``piece``, the pixels of overview ``level`` from (``row``, ``col``), into
+        its tiles; the tiles it completes, [((row, col), tile)] (edge tiles padded)."""
+        width, height = self.sizes[level - 1]
+        rows, cols = piece.shape
+        completed = []
+        with self._lock:
+            for ty in range(row // TILE, (row + rows - 1) // TILE + 1):
+                for tx in range(col // TILE, (col + cols - 1) // TILE + 1):
+                    top, left = max(row, ty * TILE), max(col, tx * TILE)
+                    bottom, right = min(row + rows, (ty + 1) * TILE), min(col + cols, (tx + 1) * TILE)
+                    pixels = min(TILE, height - ty * TILE) * min(TILE, width - tx * TILE)
+                    entry = self._partial.get((level, ty, tx))
+                    if entry is None and (bottom - top) * (right - left) == pixels:
+                        # The whole tile in this piece: encoded from where it is.
+                        completed.append(((ty, tx), full_tile(piece[top - row:bottom - row,
+                                                                    left - col:right - col], TILE)))
+                        continue
+                    if entry is None:
+                        entry = self._partial[level, ty, tx] = [np.zeros((TILE, TILE), self.dtype),
+                                                                pixels]
+                    entry[0][top - ty * TILE:bottom - ty * TILE, left - tx * TILE:right - tx * TILE] = \
+                        piece[top - row:bottom - row, left - col:right - col]
+                    entry[1] -= (bottom - top) * (right - left)
+                    if entry[1] == 0:
+                        del self._partial[level, ty, tx]
+                        completed.append(((ty, tx), entry[0]))
+        return completed
+
+    def close(self) -> None:
+        self._partial.clear()
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
+
+
 def _streamed_tile(index, fd, staged, row, col):
-    """Full-resolution tile (row, col): its encoded bytes where its window streamed it
-    (``index``: (row, col) -> (offset, size) in the file ``fd``), else from ``staged``."""
+    """Full-resolution tile (row, col): where its window streamed it (``index``: (row,
+    col) -> (offset, size) in the file ``fd``), the stored tile, else from ``staged``."""
     if (row, col) not in index:
         return staged(row, col)
-    offset, size = index[row, col]
-    data = os.pread(fd, size, offset)
-    if len(data) != size:
-        raise OSError(f"streamed tile {row}, {col} is cut off")
-    return data
+    return Stored(fd, *index[row, col])
+
+
+def _stored_tile(index, fd, row, col):
+    """Tile (row, col) of a level whose every tile was stored in ``fd`` (``index``)."""
+    return Stored(fd, *index[row, col])
 
 
 def _level_tiles(ds, band, fd):
@@ -1171,10 +1355,36 @@ def _cell_mean(total, count, nodata, rounded):
     return total / count
 
 
-def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
+def _stored_overlay(path: Path, index, dtype, compress):
+    """``overlay(values, row)``: the full-resolution tiles stored in ``path`` (``index``:
+    (row, col) -> (offset, size)), decoded, put into ``values``, the rows from ``row`` of
+    a staged band (which lacks them), in whole rows of tiles."""
+    def overlay(values, row):
+        height, width = values.shape
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            for ty in range(row // TILE, (row + height - 1) // TILE + 1):
+                for tx in range(-(-width // TILE)):
+                    if (ty, tx) not in index:
+                        continue
+                    offset, size = index[ty, tx]
+                    data = os.pread(fd, size, offset + 4)  # after its size leader
+                    if len(data) != size:
+                        raise OSError(errno.EIO, f"{path}: tile {ty}, {tx} is cut off")
+                    y, x = ty * TILE - row, tx * TILE
+                    h, w = min(TILE, height - y), min(TILE, width - x)
+                    values[y:y + h, x:x + w] = decode_tile(data, dtype, compress, TILE)[:h, :w]
+        finally:
+            os.close(fd)
+    return overlay
+
+
+def _write_overviews(staged: Path, spec: ProductSpec, count: int, streamed=None) -> list[Path]:
     """Write ``count`` overviews of ``staged`` (each half the previous one) to files next
     to it, in one pass over it in strips of rows; their paths, largest first. For a
-    product whose windows did not allow computing them as they were written."""
+    product whose windows did not allow computing them as they were written; ``streamed``
+    puts the tiles its windows streamed (not in ``staged``) into each strip
+    (:func:`_stored_overlay`)."""
     if count == 0:
         return []
     paths = [staged.with_name(f"{staged.stem}.ovr{k}.tif") for k in range(1, count + 1)]
@@ -1188,6 +1398,8 @@ def _write_overviews(staged: Path, spec: ProductSpec, count: int) -> list[Path]:
         try:
             for row in range(0, src.height, strip):
                 values = src.read(1, window=Window(0, row, src.width, min(strip, src.height - row)))
+                if streamed is not None:
+                    streamed(values, row)
                 for level, out in enumerate(outs, 1):
                     values = _halve(values, spec)
                     out.write(values, 1, window=Window(0, row >> level, values.shape[1],
