@@ -20,6 +20,7 @@ import sys
 import warnings
 
 from snowmap import __version__
+from snowmap.engine.memory import reuse_freed_memory
 from snowmap.errors import SnowmapWarning, UserError
 
 COMMANDS = ("point", "wheel", "map", "run", "route", "demo", "figures", "validate", "vehicles")
@@ -163,10 +164,12 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.verbose)
     whole_process = argv is None
     if whole_process:
-        # The imports' objects (numba's and matplotlib's, hundreds of thousands) live until
-        # the process ends: frozen, the cyclic collector no longer walks them during the
-        # run; and nothing is left to collect at the exit, which took 0.5-0.8 s on a map.
+        # The imports' objects (numba's, rasterio's: about 70 thousand) live until the
+        # process ends: frozen, the cyclic collector no longer walks them during the run;
+        # frozen again before the exit (matplotlib's too), nothing is left to collect
+        # there, which took 0.5-0.8 s after a map. The allocator keeps freed windows.
         gc.freeze()
+        reuse_freed_memory()
     try:
         with _stop_signals_interrupt():
             return int(args.func(args) or 0)

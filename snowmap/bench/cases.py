@@ -422,7 +422,9 @@ def io_floor_breakdown(inputs: FloorInputs, output: Path) -> tuple[float, dict[s
 RUN_PHASES = (("run", "start-up: interpreter, imports, scenario, matplotlib"),
               ("inputs open", "opening and checking the inputs"),
               ("first window", "the first window (the kernels loaded from numba's cache)"),
-              ("windows", "the other windows: reading, kernels, tiles encoded, summary"),
+              ("windows", "the other windows: reading, kernels, summary (their tiles encoded "
+                          "on writer threads meanwhile)"),
+              ("rasters written", "waiting for the last windows' writes, the stored tiles checked"),
               ("fig5 start", "the summary document"),
               ("fig5", "Fig. 5"),
               ("commit", "the run's other documents (report, QGIS project, STAC item)"),

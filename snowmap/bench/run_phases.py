@@ -6,9 +6,9 @@ interpreter, the imports, the numba cache load) is timed as a user's run. The ph
 those of :func:`snowmap.engine.run.run_scenario` in the order they run, taken from
 wrappers around the functions it calls (nothing in snowmap is changed by them): seconds
 from the start of the process to the run, opening and checking the inputs, up to the
-first window computed (the kernels loaded), the windows (reading, kernels, every tile
-encoded and staged, the summary), the summary document, Fig. 5 and the run's documents,
-and the commit (its wait for the COGs being finished, their checks, fsync, links).
+first window computed (the kernels loaded), the windows (reading, kernels, the summary,
+their tiles encoded and stored on the writer threads), the wait for the last windows'
+writes, the summary document, Fig. 5 and the run's documents, and the commit (its wait for the COGs being finished, their checks, fsync, links).
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def main(out: str, argv: list[str]) -> int:
     run.open_scene = timed(run.open_scene, "run", "inputs open")
     run.engine = timed_engine
     maps.plot_fig5 = timed(maps.plot_fig5, "fig5 start", "fig5")  # imported by the run itself
-    OutputSet.rasters_written = timed(OutputSet.rasters_written, "windows", "windows")
+    OutputSet.rasters_written = timed(OutputSet.rasters_written, "windows", "rasters written")
     OutputSet.__exit__ = timed(OutputSet.__exit__, "commit", "committed")
     sys.argv = ["snowmap", *argv]
     code = cli.main()  # as the console script calls it (the whole process is the run's)

@@ -137,7 +137,8 @@ def compute_window(job: Job, scenario: Scenario, window, run: str) -> dict:
     The numba kernels run on one thread: dask already runs one task per worker thread.
     """
     numba.set_num_threads(1)
-    reuse_freed_memory()  # a worker is a process of its own (engine/memory.py)
+    if scenario.scheduler is None:  # a worker of this run's own LocalCluster, not a shared one
+        reuse_freed_memory()
     return job.compute(_reader(scenario, run).read(window))
 
 

@@ -7,8 +7,13 @@ from ``mmap``, so each window's arrays started on fresh pages, which the kernel 
 and zeroes one by one: about 2.3 minor faults per pixel of a 4096^2 run and a sixth of its
 CPU time in the kernel (measured with ``/usr/bin/time`` and ``perf``). With the largest
 mmap threshold glibc accepts (32 MiB on 64-bit) and no trimming, freed blocks are reused;
-the peak resident memory is the same (it is set by the largest window in flight, which is
-kept until the next one either way).
+a process's resident memory then stays at its peak (each thread's arena at its own) until
+it ends, which for a map run is its peak anyway (measured: the same or lower).
+
+It is a setting of the whole process, never undone: ``snowmap`` sets it when it is the
+process (``cli.main`` from the command line) and in the worker processes of its own dask
+LocalCluster; a program that calls the API or ``run_scenario``, or a shared dask cluster,
+keeps its allocator as it is.
 """
 
 from __future__ import annotations

@@ -23,7 +23,6 @@ from snowmap.catalogue import run_consumers
 from snowmap.codes import REASON_INVALID
 from snowmap.engine import engine
 from snowmap.engine.job import Job, scenario_blocks
-from snowmap.engine.memory import reuse_freed_memory
 from snowmap.errors import UserError
 from snowmap.families import resolve_model
 from snowmap.io.read import open_scene
@@ -49,7 +48,6 @@ def pixel_area_m2(grid, window) -> np.ndarray | float:
 def run_scenario(scenario: Scenario, overwrite: bool = False, progress: bool = True,
                  echo=print) -> dict:
     """Map one scenario; return the summary document (also written as summary.json)."""
-    reuse_freed_memory()
     # GDAL's block cache defaults to 5 % of RAM; a fixed size keeps memory flat.
     with rasterio.Env(GDAL_CACHEMAX=GDAL_CACHE_MB):
         return _run_scenario(scenario, overwrite, progress, echo)

@@ -192,11 +192,19 @@ def write_tile(fd: int, position: int, data) -> int:
     total = len(data) + 8
     done = os.pwritev(fd, chunks, position)
     if done != total:  # a short write: the rest from where it stopped (ENOSPC then raises)
-        rest = memoryview(b"".join(chunks))[done:]
-        while rest:
-            n = os.pwrite(fd, rest, position + done)
-            rest, done = rest[n:], done + n
+        pwrite_all(fd, memoryview(b"".join(chunks))[done:], position + done)
     return total
+
+
+def pwrite_all(fd: int, data, position: int) -> None:
+    """``os.pwrite`` until every byte of ``data`` is written; a write of nothing is EIO
+    (it would loop for ever, or leave a hole)."""
+    data = memoryview(data)
+    while data:
+        n = os.pwrite(fd, data, position)
+        if n == 0:
+            raise OSError(errno.EIO, "nothing written")
+        data, position = data[n:], position + n
 
 
 def copy_range(src: int, dst: int, offset: int, position: int, count: int) -> None:
@@ -217,8 +225,7 @@ def copy_range(src: int, dst: int, offset: int, position: int, count: int) -> No
 
 def _copy_by_hand(src, dst, count, offset, position):
     data = os.pread(src, min(count, 1 << 24), offset)
-    if data:
-        os.pwrite(dst, data, position)
+    pwrite_all(dst, data, position)
     return len(data)
 
 
@@ -258,10 +265,10 @@ def assemble_cog(template: Path, cog: Path,
         raise ValueError(f"{template}: {len(ifds)} levels, {len(levels)} given")
     patched = bytearray(header)
     position = len(header)
-    fd = os.open(cog, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    fd = os.open(cog, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)  # less the umask, as open()
     try:
         with ThreadPoolExecutor(ENCODERS) as pool:
-            os.pwrite(fd, header, 0)  # offsets filled in below
+            pwrite_all(fd, header, 0)  # offsets filled in below
             run = None  # [source fd, offset, bytes]: stored tiles next to each other there
             for tags, tile_of in reversed(list(zip(ifds, levels))):  # smallest overview first
                 width, height = _value(header, tags[256]), _value(header, tags[257])
@@ -302,7 +309,7 @@ def assemble_cog(template: Path, cog: Path,
                     struct.pack_into("<%d%s" % (n, "I" if kind == _LONG else "Q"), patched, at, *values)
             if run is not None:
                 copy_range(run[0], fd, run[1], position - run[2], run[2])
-        os.pwrite(fd, patched, 0)
+        pwrite_all(fd, patched, 0)
     finally:
         os.close(fd)
 

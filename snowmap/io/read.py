@@ -64,7 +64,7 @@ SWE_MM_MAX_MIN = 1.0          # a SWE in mm that never reaches 1 mm is in m
 # centres of equal bands of the file, clear of its edges' nodata collars), thinned to
 # about SAMPLE_SIDE^2 values when a single block is larger. A bound on pixels decoded,
 # not blocks: 8 x 8 blocks of 512 px were every block of a 4096^2 input (0.75 s of a
-# run for three inputs). ~1 Mpx is enough: each unit rule compares the sample's
+# run for three inputs); with 512 px blocks it is now 2 x 2 blocks. ~1 Mpx is enough: each unit rule compares the sample's
 # percentile, median or largest value with a bound a factor 10 to 1000 from what the
 # other unit gives, and the all-nodata check looks at every block before it refuses a
 # file whose sample has no valid pixel.
@@ -575,16 +575,28 @@ def _read_window(inp, window) -> np.ndarray:
         # nodata and outside it; a masked read would warp every window twice.
         return inp.source.read(1, window=window, out_dtype=np.float64)
     ds = inp.source
-    if list(ds.mask_flag_enums[0]) == [MaskFlags.nodata]:
+    if _plain_nodata(ds):
         # GDAL's nodata mask is the pixels equal to the nodata value in the band's type:
         # the same comparison here, without a second read of the window through the mask.
         values = ds.read(1, window=window)
-        nodata = values.dtype.type(ds.nodata) if values.dtype.kind == "f" else ds.nodata
         out = values.astype(np.float64)
-        out[values == nodata] = np.nan
+        out[values == values.dtype.type(ds.nodata)] = np.nan
         return out
     masked = ds.read(1, window=window, masked=True)
     return np.ma.filled(masked.astype(np.float64), np.nan)
+
+
+def _plain_nodata(ds) -> bool:
+    """Whether band 1's mask is its nodata value alone, one that the band's own type holds
+    exactly (a float band, or a whole number on an integer band of at most 32 bits): then
+    pixel == nodata in that type is GDAL's mask. A fractional nodata on an integer band
+    (GDAL masks its rounding) or a 64-bit integer one go through GDAL's mask instead."""
+    if list(ds.mask_flag_enums[0]) != [MaskFlags.nodata]:
+        return False
+    dtype = np.dtype(ds.dtypes[0])
+    if dtype.kind == "f":
+        return True
+    return dtype.itemsize <= 4 and float(ds.nodata).is_integer()
 
 
 def _classes(inp, values, shape) -> np.ndarray:

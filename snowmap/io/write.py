@@ -51,6 +51,7 @@ from rasterio.windows import Window
 from snowmap.errors import UserError
 from snowmap.io.cog import (
     ASSEMBLED,
+    ENCODE_AHEAD,
     ENCODERS,
     Stored,
     assemble_cog,
@@ -90,6 +91,7 @@ COG_CONVERSIONS = max(2, min(4, os.cpu_count() or 1))  # products finished at on
 # while the caller computes the next ones, up to WRITE_AHEAD_BYTES of windows handed over
 # and not yet written (the caller then waits): memory stays flat.
 WRITERS = ENCODERS
+BIG_WINDOW_TILES = 16  # more tiles than a 2048 px window: encoded on threads of their own
 WRITE_AHEAD_BYTES = 128 << 20
 # What a failing write raises: the OS, rasterio, or GDAL's own error (e.g. a TIFF
 # directory that cannot be written when a staged file is closed on a full disk).
@@ -533,6 +535,15 @@ class OutputSet:
         if tiles is None:
             with self._product_locks[name]:
                 self._datasets[name].write(values, 1, window=window)
+        elif len(tiles) > BIG_WINDOW_TILES:
+            # A window far larger than a block (a route's travel-time map is one window)
+            # would be encoded on this one thread: its tiles go to threads of their own.
+            with ThreadPoolExecutor(ENCODERS, thread_name_prefix="snowmap-encode") as pool:
+                for start in range(0, len(tiles), ENCODE_AHEAD):
+                    part = tiles[start:start + ENCODE_AHEAD]
+                    encoded = pool.map(encode_tile, [t for _, t in part], [self.compress] * len(part))
+                    for (cell, _), data in zip(part, encoded):
+                        store.append(0, cell, data)
         else:
             for cell, tile in tiles:
                 store.append(0, cell, encode_tile(tile, self.compress))
@@ -570,11 +581,14 @@ class OutputSet:
         return self._staging / filename
 
     def value_range(self, name: str) -> tuple[float, float] | None:
-        """(min, max) of the valid values written so far to a continuous product."""
+        """(min, max) of the valid values of a continuous product: of every window once
+        :meth:`rasters_written` has returned (the windows are written on threads, so
+        before it, of those written so far)."""
         return self._range.get(name)
 
     def style(self, name: str) -> str:
-        """The QGIS style (``.qml`` text) product ``name`` gets, from the values written so far."""
+        """The QGIS style (``.qml`` text) product ``name`` gets, from its
+        :meth:`value_range`."""
         return self._style(name, self.specs[name])
 
     def _unwritable(self, reason) -> UserError:
@@ -1015,9 +1029,11 @@ class OutputSet:
             self._pool = None
 
     def _discard(self):
-        self._stop_finishing()  # before the files go
-        self._drain(cancel=True)
         try:
+            # The threads stopped before the files go; a second interrupt while they stop
+            # still removes the staging folder.
+            self._stop_finishing()
+            self._drain(cancel=True)
             with contextlib.suppress(*WRITE_ERRORS):  # the files are deleted anyway
                 self._close_staged()
         finally:

@@ -31,7 +31,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.colors import BoundaryNorm, LinearSegmentedColormap, ListedColormap, Normalize  # noqa: E402
 from matplotlib.patches import Patch, PathPatch  # noqa: E402
@@ -215,7 +214,7 @@ def save_png(fig, out_png) -> None:
     every image both times; a canvas draw lays it out once, then draws. zlib level 3 and
     no alpha channel: half the encoding time of savefig's RGBA at level 6, and a smaller
     file (measured on a 4096^2 run's figure)."""
-    canvas = FigureCanvasAgg(fig)
+    canvas = fig.canvas  # Agg: matplotlib.use("Agg") above
     canvas.draw()
     info = PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")

@@ -1,6 +1,7 @@
 """SceneReader: error messages, units, nodata, SWE -> density and resampling onto the depth grid."""
 
 import logging
+import math
 
 import numpy as np
 import pytest
@@ -349,3 +350,32 @@ def test_sample_decodes_a_bounded_number_of_pixels(n_rows, n_cols, block):
         or block * block > read_module.SAMPLE_SIDE ** 2
     assert rows == sorted(set(rows)) and cols == sorted(set(cols))
     assert 0 <= rows[0] and rows[-1] < n_rows and 0 <= cols[0] and cols[-1] < n_cols
+
+
+# (dtype, nodata): the nodata values the read path compares itself (a float band; a whole
+# number on an integer band of at most 32 bits) and those it leaves to GDAL's mask (a
+# fractional nodata on an integer band, which GDAL rounds; a 64-bit integer).
+NODATA_CASES = [("float32", -9999.9), ("float32", np.nan), ("float64", 1e300),
+                ("uint8", 255), ("int16", -9999), ("uint16", 65535), ("int32", -2**31),
+                ("uint8", 0.5), ("int16", 1.5), ("int64", -2**63 + 1)]
+
+
+@pytest.mark.parametrize("dtype,nodata", NODATA_CASES)
+def test_a_window_read_masks_what_gdals_nodata_mask_masks(raster, dtype, nodata):
+    import rasterio
+    from rasterio.windows import Window
+
+    info = np.iinfo(dtype) if np.dtype(dtype).kind in "iu" else None
+    values = np.arange(SHAPE[0] * SHAPE[1], dtype=np.float64).reshape(SHAPE) % 7
+    if info is not None:
+        values[::3, ::2] = info.min if info.min < 0 else 0
+        values[1::4] = info.max
+    cast = np.float32(nodata) if dtype == "float32" else nodata
+    values.flat[::5] = cast if not (info is not None and not float(nodata).is_integer()) \
+        else math.floor(nodata)
+    path = raster("n.tif", values.astype(dtype), nodata=nodata, dtype=dtype)
+    window = Window(3, 2, 25, 20)
+    with rasterio.open(path) as ds:
+        expected = np.ma.filled(ds.read(1, window=window, masked=True).astype(np.float64), np.nan)
+        got = read_module._read_window(read_module._Input("depth", path, ds, ds, 1.0), window)
+    np.testing.assert_array_equal(got, expected)

@@ -8,6 +8,7 @@ import hashlib
 import json
 import math
 import os
+import threading
 import signal
 import subprocess
 import sys
@@ -185,6 +186,37 @@ def test_a_large_set_is_staged_compressed_with_the_same_result(tmp_path, written
             assert ds.read(1).tobytes() == small.read(1).tobytes()
             assert ds.read(1, out_shape=(450, 550)).tobytes() == \
                 small.read(1, out_shape=(450, 550)).tobytes()
+
+
+def test_a_window_of_many_tiles_is_encoded_on_threads_to_the_same_files(tmp_path, written,
+                                                                        monkeypatch):
+    # The whole grid as one window, its tiles encoded on threads of their own (as for a
+    # route's travel-time map): the same files as window by window.
+    monkeypatch.setattr(write_module, "BIG_WINDOW_TILES", 1)
+    threads = set()
+    real_encode = write_module.encode_tile
+
+    def spy(tile, compress):
+        threads.add(threading.current_thread().name)
+        return real_encode(tile, compress)
+
+    monkeypatch.setattr(write_module, "encode_tile", spy)
+    whole = Window(0, 0, GRID.width, GRID.height)
+    with OutputSet(tmp_path, GRID, SPECS, TAGS) as out:
+        values = np.full((GRID.height, GRID.width), 40.0)
+        values[0, 0] = np.nan
+        board = checkerboard(whole)
+        out.write("speed", whole, values)
+        out.write("sinkage", whole, np.where(board == 1, np.nan, board.astype(float)))
+        out.write("nogo", whole, board)
+        out.write("reason", whole, 3 * board)
+    assert any(name.startswith("snowmap-encode") for name in threads)
+    for name in SPECS:
+        with rasterio.open(tmp_path / f"{name}.tif") as ds, \
+                rasterio.open(written / f"{name}.tif") as blocks:
+            assert ds.read(1).tobytes() == blocks.read(1).tobytes()
+            assert ds.read(1, out_shape=(450, 550)).tobytes() == \
+                blocks.read(1, out_shape=(450, 550)).tobytes()
 
 
 def test_overviews_are_nearest_for_classes_and_average_for_values(written):
