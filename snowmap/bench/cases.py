@@ -14,7 +14,6 @@ from pathlib import Path
 import numba
 import numpy as np
 import rasterio
-from rasterio.windows import Window
 
 from snowmap.bench import scenes
 from snowmap.bench.measure import ChildRun, best_of, best_of_interleaved, run_child, snowmap_command
@@ -35,7 +34,7 @@ from snowmap.engine.job import Job
 from snowmap.families import resolve_model
 from snowmap.families.nrmm import NrmmBlocks
 from snowmap.io.prepare import CLASS_ABSENT
-from snowmap.io.read import Grid, open_scene
+from snowmap.io.read import Grid, grid_windows, open_scene
 from snowmap.io.slope import slope_horn
 from snowmap.io.write import OutputSet
 from snowmap.kernels.nrmm import CODE_PRODUCTS, FLOAT_PRODUCTS, nrmm_kernel, run_nrmm_block
@@ -301,8 +300,7 @@ def floor_inputs(scenario_path: Path, reference: Path) -> FloorInputs:
     block = scenario.block_size
     with rasterio.open(scenario.inputs.depth) as ds:
         grid = Grid(ds.crs, ds.transform, ds.width, ds.height)
-    windows = [Window(col, row, min(block, grid.width - col), min(block, grid.height - row))
-               for row in range(0, grid.height, block) for col in range(0, grid.width, block)]
+    windows = grid_windows(grid.width, grid.height, block)  # as the run's reader
     blocks = {}
     for name in specs:
         with rasterio.open(reference / f"{name}.tif") as ds:

@@ -251,15 +251,9 @@ class SceneReader:
         return {inp.role: inp.path for inp in inputs if inp is not None}
 
     def windows(self, block: int = 1024):
-        """Windows of at most ``block`` x ``block`` pixels covering the grid, row by row.
-
-        Offsets are multiples of ``block``, so a block size that is a multiple of the
-        output tile size (512) writes whole tiles.
-        """
-        for row in range(0, self.grid.height, block):
-            for col in range(0, self.grid.width, block):
-                yield Window(col, row, min(block, self.grid.width - col),
-                             min(block, self.grid.height - row))
+        """Windows of at most ``block`` x ``block`` pixels covering the grid
+        (:func:`grid_windows`)."""
+        return grid_windows(self.grid.width, self.grid.height, block)
 
     def read(self, window: Window) -> dict[str, np.ndarray]:
         """The inputs in ``window``, in SI units, as arrays of the window's shape.
@@ -403,6 +397,26 @@ class SceneReader:
         if left + c1 - c0 < z.shape[1]:
             z[:, -1] = z[:, -2]
         return z
+
+
+def grid_windows(width: int, height: int, block: int = 1024) -> list[Window]:
+    """Windows of at most ``block`` x ``block`` pixels covering a ``width`` x ``height``
+    grid, at offsets that are multiples of ``block`` (a multiple of the output tile size,
+    512, writes whole tiles), in Z order: the windows of every aligned 2 x 2, 4 x 4, ...
+    group of blocks come one after the other. An overview tile of the writer is then
+    finished by consecutive windows, so at most one per level waits in memory for the
+    rest of its pixels; row by row, a whole row of them per level did (memory that grew
+    with the raster's width: 195 MiB of 18 products at 16384^2)."""
+    def z_code(row: int, col: int) -> int:
+        code = 0
+        for bit in range(max(row, col).bit_length()):
+            code |= ((row >> bit) & 1) << (2 * bit + 1) | ((col >> bit) & 1) << (2 * bit)
+        return code
+
+    cells = [(r, c) for r in range(-(-height // block)) for c in range(-(-width // block))]
+    return [Window(c * block, r * block, min(block, width - c * block),
+                   min(block, height - r * block))
+            for r, c in sorted(cells, key=lambda cell: z_code(*cell))]
 
 
 def _sample(role, path, ds) -> np.ndarray:

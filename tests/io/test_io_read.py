@@ -194,6 +194,14 @@ def test_windows_tile_the_grid(raster):
         (128, 0, 2, 64), (128, 64, 2, 6)]
 
 
+def test_windows_come_in_z_order():
+    # 4 x 3 blocks: each aligned 2 x 2 group one after the other, the cut groups too.
+    windows = read_module.grid_windows(256, 192, 64)
+    assert [(w.row_off // 64, w.col_off // 64) for w in windows] == [
+        (0, 0), (0, 1), (1, 0), (1, 1), (0, 2), (0, 3), (1, 2), (1, 3),
+        (2, 0), (2, 1), (2, 2), (2, 3)]
+
+
 def test_other_grid_is_resampled_bilinear_and_logged(raster, caplog):
     # Density on a 20 m grid shifted by 5 m, linear in x: rho = 200 + 0.01 kg/m3 per m east.
     # Bilinear interpolation reproduces a linear field exactly at the 10 m pixel centres.

@@ -219,6 +219,32 @@ def test_a_window_of_many_tiles_is_encoded_on_threads_to_the_same_files(tmp_path
                 blocks.read(1, out_shape=(450, 550)).tobytes()
 
 
+def test_in_z_order_at_most_one_overview_tile_a_level_waits_in_memory(tmp_path, monkeypatch):
+    # 4096 x 1024 px in 512 px windows: three overview levels. Row by row, the first row
+    # of windows leaves every tile of level 1 and 2 waiting (7 tiles); in the reader's Z
+    # order each tile is finished by consecutive windows.
+    from snowmap.io.read import grid_windows
+
+    grid = Grid(GRID.crs, GRID.transform, 4096, 1024)
+    spec = {"speed": SPECS["speed"]}
+    waiting = []
+    real_fill = write_module._TileStore.fill
+
+    def spy(store, *args):
+        completed = real_fill(store, *args)
+        waiting.append(len(store._partial))
+        return completed
+
+    monkeypatch.setattr(write_module._TileStore, "fill", spy)
+    with OutputSet(tmp_path, grid, spec, TAGS) as out:
+        for w in grid_windows(grid.width, grid.height, 512):
+            out.write("speed", w, np.full((w.height, w.width), 10.0 + w.col_off / 512))
+    assert 0 < max(waiting) <= 3
+    with rasterio.open(tmp_path / "speed.tif") as ds:
+        assert len(ds.overviews(1)) == 3
+        assert np.array_equal(ds.read(1)[0, ::512], 10.0 + np.arange(8))
+
+
 def test_overviews_are_nearest_for_classes_and_average_for_values(written):
     # Reason is a 0/3 checkerboard: NEAREST keeps codes 0 and 3 where AVERAGE would
     # invent 1 or 2. Sinkage is 0 or nodata: the average leaves nodata out and stays 0.
