@@ -8,7 +8,8 @@ wrappers around the functions it calls (nothing in snowmap is changed by them): 
 from the start of the process to the run, opening and checking the inputs, up to the
 first window computed (the kernels loaded), the windows (reading, kernels, the summary,
 their tiles encoded and stored on the writer threads), the wait for the last windows'
-writes, the summary document, Fig. 5 and the run's documents, and the commit (its wait for the COGs being finished, their checks, fsync, links).
+writes, the summary document, Fig. 5 and the run's documents, and the commit (its wait
+for the COGs being finished, their checks, fsync, links).
 """
 
 from __future__ import annotations

@@ -64,7 +64,8 @@ SWE_MM_MAX_MIN = 1.0          # a SWE in mm that never reaches 1 mm is in m
 # centres of equal bands of the file, clear of its edges' nodata collars), thinned to
 # about SAMPLE_SIDE^2 values when a single block is larger. A bound on pixels decoded,
 # not blocks: 8 x 8 blocks of 512 px were every block of a 4096^2 input (0.75 s of a
-# run for three inputs); with 512 px blocks it is now 2 x 2 blocks. ~1 Mpx is enough: each unit rule compares the sample's
+# run for three inputs); with 512 px blocks it is now 2 x 2 blocks. ~1 Mpx is enough:
+# each unit rule compares the sample's
 # percentile, median or largest value with a bound a factor 10 to 1000 from what the
 # other unit gives, and the all-nodata check looks at every block before it refuses a
 # file whose sample has no valid pixel.
@@ -253,7 +254,7 @@ class SceneReader:
     def windows(self, block: int = 1024):
         """Windows of at most ``block`` x ``block`` pixels covering the grid
         (:func:`grid_windows`)."""
-        return grid_windows(self.grid.width, self.grid.height, block)
+        return iter(grid_windows(self.grid.width, self.grid.height, block))
 
     def read(self, window: Window) -> dict[str, np.ndarray]:
         """The inputs in ``window``, in SI units, as arrays of the window's shape.

@@ -8,11 +8,11 @@ import hashlib
 import json
 import math
 import os
-import threading
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
