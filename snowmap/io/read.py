@@ -65,10 +65,9 @@ SWE_MM_MAX_MIN = 1.0          # a SWE in mm that never reaches 1 mm is in m
 # about SAMPLE_SIDE^2 values when a single block is larger. A bound on pixels decoded,
 # not blocks: 8 x 8 blocks of 512 px were every block of a 4096^2 input (0.75 s of a
 # run for three inputs); with 512 px blocks it is now 2 x 2 blocks. ~1 Mpx is enough:
-# each unit rule compares the sample's
-# percentile, median or largest value with a bound a factor 10 to 1000 from what the
-# other unit gives, and the all-nodata check looks at every block before it refuses a
-# file whose sample has no valid pixel.
+# each unit rule compares the sample's percentile, median or largest value with a bound
+# a factor 10 to 1000 from what the other unit gives, and the all-nodata check looks at
+# every block before it refuses a file whose sample has no valid pixel.
 SAMPLE_SIDE = 1024
 SAMPLE_BLOCKS = 8
 
