@@ -404,9 +404,10 @@ def grid_windows(width: int, height: int, block: int = 1024) -> list[Window]:
     grid, at offsets that are multiples of ``block`` (a multiple of the output tile size,
     512, writes whole tiles), in Z order: the windows of every aligned 2 x 2, 4 x 4, ...
     group of blocks come one after the other. An overview tile of the writer is then
-    finished by consecutive windows, so at most one per level waits in memory for the
-    rest of its pixels; row by row, a whole row of them per level did (memory that grew
-    with the raster's width: 195 MiB of 18 products at 16384^2)."""
+    finished by consecutive windows, so one per level (and per window being written at
+    once) waits in memory for the rest of its pixels; row by row, a whole row of them
+    per level did (memory that grew with the raster's width: 195 MiB of 18 products at
+    16384^2)."""
     def z_code(row: int, col: int) -> int:
         code = 0
         for bit in range(max(row, col).bit_length()):

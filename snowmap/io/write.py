@@ -226,11 +226,12 @@ class OutputSet:
     (floating-point predictor on floats) and appended to ``<name>.tiles`` already as the
     COG stores it (GDAL's size leader, the data, its last 4 bytes): the full-resolution
     tiles of a window on the 512 px tile grid at once, and each overview tile as soon as
-    the last window it covers is written. Until then an overview tile waits in memory:
-    about one row of tiles per overview level and product, for the 18 products of a
-    default run (52 bytes a pixel) ~91 MiB at 8192^2 px and ~195 MiB at 16384^2 in 1024
-    px windows (about twice that in windows under 1024 px, where the first level's tiles wait
-    too), whatever the height. GDAL's COG driver writes each file's header at the start
+    the last window it covers is written. Until then an overview tile waits in memory. In
+    the reader's Z order of windows (:func:`snowmap.io.read.grid_windows`) that is one
+    tile per overview level and product, plus those of the windows being written at once
+    (a few MiB per product, whatever the raster's size); in windows given row by row it
+    is a row of tiles per level (for the 18 products of a default run, ~195 MiB at
+    16384^2 in 1024 px windows). GDAL's COG driver writes each file's header at the start
     (:meth:`_make_template`, from a band of the product's metadata without pixels), and
     on a clean exit of the ``with`` block :func:`snowmap.io.cog.assemble_cog` copies the
     header and the stored tiles into the COG, in the COG's order, in the kernel

@@ -70,6 +70,17 @@ def write_set(out_dir, speed=40.0, overwrite=False, specs=SPECS):
             out.write("reason", w, 3 * board)
 
 
+def assert_same_pixels(folder, reference):
+    """Every product of ``folder`` has the pixels of ``reference``'s, full resolution and
+    an overview level."""
+    for name in SPECS:
+        with rasterio.open(folder / f"{name}.tif") as ds, \
+                rasterio.open(reference / f"{name}.tif") as ref:
+            assert ds.read(1).tobytes() == ref.read(1).tobytes()
+            assert ds.read(1, out_shape=(450, 550)).tobytes() == \
+                ref.read(1, out_shape=(450, 550)).tobytes()
+
+
 def digest(folder):
     """Hash of every file a user sees in the folder (through the set's links)."""
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
@@ -180,12 +191,7 @@ def test_a_large_set_is_staged_compressed_with_the_same_result(tmp_path, written
     write_set(tmp_path)
     monkeypatch.undo()
     assert opened == ["ZSTD"] * len(SPECS)
-    for name in SPECS:
-        with rasterio.open(tmp_path / f"{name}.tif") as ds, \
-                rasterio.open(written / f"{name}.tif") as small:
-            assert ds.read(1).tobytes() == small.read(1).tobytes()
-            assert ds.read(1, out_shape=(450, 550)).tobytes() == \
-                small.read(1, out_shape=(450, 550)).tobytes()
+    assert_same_pixels(tmp_path, written)
 
 
 def test_a_window_of_many_tiles_is_encoded_on_threads_to_the_same_files(tmp_path, written,
@@ -211,12 +217,7 @@ def test_a_window_of_many_tiles_is_encoded_on_threads_to_the_same_files(tmp_path
         out.write("nogo", whole, board)
         out.write("reason", whole, 3 * board)
     assert any(name.startswith("snowmap-encode") for name in threads)
-    for name in SPECS:
-        with rasterio.open(tmp_path / f"{name}.tif") as ds, \
-                rasterio.open(written / f"{name}.tif") as blocks:
-            assert ds.read(1).tobytes() == blocks.read(1).tobytes()
-            assert ds.read(1, out_shape=(450, 550)).tobytes() == \
-                blocks.read(1, out_shape=(450, 550)).tobytes()
+    assert_same_pixels(tmp_path, written)
 
 
 def test_in_z_order_at_most_one_overview_tile_a_level_waits_in_memory(tmp_path, monkeypatch):
@@ -236,6 +237,9 @@ def test_in_z_order_at_most_one_overview_tile_a_level_waits_in_memory(tmp_path, 
         return completed
 
     monkeypatch.setattr(write_module._TileStore, "fill", spy)
+    # One writer thread, so that the windows are written in the order given (with more,
+    # the windows being written at once may each hold a tile of a level too).
+    monkeypatch.setattr(write_module, "WRITERS", 1)
     with OutputSet(tmp_path, grid, spec, TAGS) as out:
         for w in grid_windows(grid.width, grid.height, 512):
             out.write("speed", w, np.full((w.height, w.width), 10.0 + w.col_off / 512))
