@@ -279,8 +279,8 @@ def assemble_cog(template: Path, cog: Path,
                 for start in range(0, len(cells), ENCODE_AHEAD):
                     # Read here (a GDAL dataset is not shared between threads), encode there.
                     tiles = [tile_of(row, col) for row, col in cells[start:start + ENCODE_AHEAD]]
-                    encoded = iter(pool.map(encode_tile, [t for t in tiles if not isinstance(t, Stored)],
-                                            [compress] * len(tiles)))
+                    fresh = [t for t in tiles if not isinstance(t, Stored)]
+                    encoded = iter(pool.map(encode_tile, fresh, [compress] * len(fresh)))
                     for tile in tiles:
                         if isinstance(tile, Stored):
                             if run is not None and run[0] == tile.fd and run[1] + run[2] == tile.offset:

@@ -1,9 +1,9 @@
 """Writing the product rasters of a run as Cloud-Optimized GeoTIFFs, all or nothing.
 
 :class:`OutputSet` streams windows (on writer threads) into encoded tiles and tiled
-temporary GeoTIFFs in a staging folder inside the output folder, makes each a COG with overviews, tags, colour table,
-category names and a QGIS style when the ``with`` block ends without error, and only
-then renames the finished files into place::
+temporary GeoTIFFs in a staging folder inside the output folder, makes each a COG with
+overviews, tags, colour table, category names and a QGIS style when the ``with`` block
+ends without error, and only then renames the finished files into place::
 
     specs = {"speed": ProductSpec("float32", math.nan, "speed with chains", "km/h", ramp="speed")}
     with OutputSet("out/run1", scene.grid, specs, tags={"vehicle": "hmmwv"}) as out:
@@ -1269,7 +1269,7 @@ def _streamed_tile(index, fd, staged, row, col):
     col) -> (offset, size) in the file ``fd``), the stored tile, else from ``staged``."""
     if (row, col) not in index:
         return staged(row, col)
-    return Stored(fd, *index[row, col])
+    return _stored_tile(index, fd, row, col)
 
 
 def _stored_tile(index, fd, row, col):
