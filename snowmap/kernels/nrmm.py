@@ -43,7 +43,6 @@ from snowmap.physics.nrmm.model import (
     base_inputs_valid,
     belly_table_for,
     gear_sinkage_called,
-    nrmm_base,
     nrmm_base_of_valid,
     nrmm_with_chains,
     snow_resistance_updated,
@@ -281,7 +280,7 @@ def _fast_pass_for(model):
             # with this code; passed, so that the solver's function compiles once for every
             # pass (a second typing of it cost ~4 s).
             b = nrmm_base_of_valid(d, rho, s, surf[j], sub, model, vehicle, sinkage_code,
-                                   table)
+                                   table, np.nan)
             status[j] = (_PIXEL_NODATA if is_nodata(d, rho, s)
                          else _PIXEL_OK if base_inputs_valid(d, rho, s, surf[j], sub, model,
                                                              sinkage_code)
@@ -340,7 +339,9 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
     """Last: nrmm_base with the user's ``sinkage`` and the vehicle's belly ``table`` where
     the sinkage so far (the belly clear) exceeds the ground clearance, overwriting the kept
     fields (the pixel status stays). Scalar: the belly's root search, where the table is not
-    read, has a loop with early exits.
+    read, has a loop with early exits. The kept sinkage is the gear's under the whole weight,
+    belly_equilibrium's first step: passed on, not computed again (a deep-snow sinkage,
+    about 60 ns, of a dragging pixel's 400: measured).
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
     z = floats_kept[_SINKAGE_ROW]
@@ -349,9 +350,9 @@ def _belly_pass(depth_m, density_kg_m3, slope_rad, substrate, default_substrate,
         if not (status[j] == _PIXEL_OK and surf[j] == SURFACE_UNDISTURBED
                 and z[j] > clearance):
             continue
-        b = nrmm_base(depth_m[j], density_kg_m3[j], slope_rad[j], surf[j],
-                      default_substrate if substrate[j] < 0 else substrate[j], model, vehicle,
-                      sinkage, table)
+        b = nrmm_base_of_valid(depth_m[j], density_kg_m3[j], slope_rad[j], surf[j],
+                               default_substrate if substrate[j] < 0 else substrate[j], model,
+                               vehicle, sinkage, table, z[j])
         # In the order of KEPT_FLOAT_FIELDS and KEPT_FLAG_FIELDS.
         for f, value in enumerate((b.sinkage_m, b.max_sinkage_m, b.snow_resistance_n,
                                    b.slope_resistance_n, b.rolling_resistance_n,

@@ -86,7 +86,7 @@ def vehicle_key(vehicle) -> np.ndarray:
                      vehicle.belly_width_m, vehicle.belly_length_m], np.float64)
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _built_for(key, vehicle):
     """Whether :func:`vehicle_key` ``key`` is that of ``vehicle``."""
     return (key[0] == vehicle.kind and key[1] == vehicle.weight_n
@@ -107,19 +107,21 @@ def node_density(position):
     return DENSITY_FIRST_KG_M3 + position * DENSITY_STEP_KG_M3
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def interpolated_ratio(ratio, i, j, t, s):
     """Bicubic r at offsets (t, s) from node (i, j), from nodes i - 1 .. i + 2, j - 1 .. j + 2."""
     a0, a1, a2, a3 = cubic_weights(t)
     b0, b1, b2, b3 = cubic_weights(s)
     total = 0.0
     for k, a in enumerate((a0, a1, a2, a3)):
-        row = ratio[i - 1 + k]
-        total += a * (b0 * row[j - 1] + b1 * row[j] + b2 * row[j + 1] + b3 * row[j + 2])
+        # Indexed, not a row view: a view per row costs a reference count each.
+        r = i - 1 + k
+        total += a * (b0 * ratio[r, j - 1] + b1 * ratio[r, j] + b2 * ratio[r, j + 1]
+                      + b3 * ratio[r, j + 2])
     return total
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, vehicle, sinkage, table):
     """The belly's share f of the weight read off a vehicle's table, or NaN where it is not.
 

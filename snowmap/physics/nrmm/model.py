@@ -353,7 +353,8 @@ BELLY_TABLE_CONTINUED = 4  # nodes below the first touch that a belly table cont
 # (measured). The map kernels' passes with the belly clear (sinkage codes SINKAGE_FITTED,
 # SINKAGE_BOUNDED_CLEAR) take only its first step, the gear's sinkage (nrmm_base_of_valid).
 @njit(cache=True, nogil=True, error_model='numpy')
-def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_table=None):
+def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_table=None,
+                      clear_sinkage_m=math.nan):
     """How the weight splits between running gear and belly, and where both come to rest.
 
     Parameters
@@ -364,6 +365,11 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
         The vehicle's :func:`belly_table` for ``model`` and ``sinkage``: f is read off it
         where it is readable (:func:`.belly_table.tabulated_belly_fraction`), else (and
         without it) solved.
+    clear_sinkage_m : float, optional
+        z_0 [m], the gear's sinkage under the whole weight (:func:`gear_sinkage` with
+        ``load_fraction`` 1), where the caller has it and it exceeds the ground clearance:
+        the map kernels' belly pass, whose earlier passes computed it (the same number:
+        the same function of the same inputs). NaN (default): computed here.
 
     Returns
     -------
@@ -382,10 +388,12 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
     the belly's pressure-sinkage is the snow's own (:mod:`.belly`).
     """
     clearance = vehicle.ground_clearance_m
-    z0, zw0, zwork0, p0 = gear_sinkage_called(depth_m, density_kg_m3, 1.0, model, vehicle,
-                                               sinkage)
-    if not z0 > clearance:
-        return 0.0, z0, zw0, zwork0, p0, 0.0, 0.0
+    z0 = clear_sinkage_m
+    if not z0 > clearance:  # NaN too
+        z0, zw0, zwork0, p0 = gear_sinkage_called(depth_m, density_kg_m3, 1.0, model,
+                                                   vehicle, sinkage)
+        if not z0 > clearance:
+            return 0.0, z0, zw0, zwork0, p0, 0.0, 0.0
     f = math.nan
     if belly_table is not None:
         f = tabulated_belly_fraction(depth_m, density_kg_m3, z0 - clearance, model, vehicle,
@@ -467,14 +475,17 @@ def _solved_nodes(vehicle, sinkage, depths, densities):
     """
     unread = unread_belly_table(vehicle, MODEL_UPDATED, sinkage)
     gear = _entry_point(gear_sinkage_called, 1.0, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage)
-    solve = _entry_point(belly_equilibrium, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage, unread)
+    # With the map kernels' argument types, z_0 (NaN) included: their compiled function.
+    solve = _entry_point(belly_equilibrium, 1.0, 1.0, MODEL_UPDATED, vehicle, sinkage, unread,
+                         math.nan)
     clearance = vehicle.ground_clearance_m
     fractions, gaps = np.zeros(len(depths)), np.full(len(depths), -clearance)
     for k, (depth, density) in enumerate(zip(depths.tolist(), densities.tolist())):
         if depth > clearance:  # the gear cannot sink deeper than the snow
             gaps[k] = gear(depth, density, 1.0, MODEL_UPDATED, vehicle, sinkage)[0] - clearance
             if gaps[k] > 0.0:
-                fractions[k] = solve(depth, density, MODEL_UPDATED, vehicle, sinkage, unread)[0]
+                fractions[k] = solve(depth, density, MODEL_UPDATED, vehicle, sinkage, unread,
+                                     math.nan)[0]
     return fractions, gaps
 
 
@@ -622,7 +633,7 @@ def nrmm_base(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehi
         nan = math.nan
         return NrmmBase(False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, False, 0)
     return nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model,
-                              vehicle, sinkage, belly_table)
+                              vehicle, sinkage, belly_table, math.nan)
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
@@ -639,9 +650,10 @@ def base_inputs_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, mod
 # and of its 12 on AVX-512 (measured).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, model, vehicle,
-                       sinkage, belly_table):
+                       sinkage, belly_table, clear_sinkage_m):
     """:func:`nrmm_base` of inputs that :func:`base_inputs_valid` accepts; of others, whatever
-    the arithmetic gives (not NaN, nor ``valid`` False)."""
+    the arithmetic gives (not NaN, nor ``valid`` False). ``clear_sinkage_m``: as for
+    :func:`belly_equilibrium` (NaN but in the map kernels' belly pass)."""
     weight = vehicle.weight_n
     width = vehicle.width_m
     wheeled = vehicle.kind == KIND_WHEELED
@@ -666,7 +678,7 @@ def nrmm_base_of_valid(depth_m, density_kg_m3, slope_rad, surface, substrate, mo
         else:
             (belly_fraction, z, max_sinkage, work_max_sinkage, pressure, penetration,
              _) = belly_equilibrium(depth_m, density_kg_m3, np.int64(model), vehicle,
-                                    np.int64(sinkage), belly_table)
+                                    np.int64(sinkage), belly_table, clear_sinkage_m)
         if model == MODEL_UPDATED:
             snow_mr = snow_resistance_updated(density_kg_m3, work_max_sinkage, pressure,
                                               vehicle)
