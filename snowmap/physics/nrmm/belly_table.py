@@ -58,41 +58,77 @@ _DEPTH_STEP = MAX_SNOW_DEPTH_M / (MAX_SNOW_DEPTH_M + DEPTH_SCALE_M) / (DEPTH_NOD
 TOLERANCE = 1e-5  # on f [-], checked at the centre of every cell read
 
 
+# The planes of a BellyTable's nodes array.
+RATIO, READABLE, KEY = 0, 1, 2
+
+
 class BellyTable(NamedTuple):
     """A vehicle's belly share f(h, rho_0) for one model and sinkage code.
 
-    ratio      float64 (DEPTH_NODES, DENSITY_NODES): r = f / (z_0 - c) at the nodes
-               [1/m], NaN where there is none
-    readable   uint8 (DEPTH_NODES, DENSITY_NODES): 1 where the cell from node (i, j) to
-               (i + 1, j + 1) is read off the table, 0 where it is solved
-    vehicle    float64 array: the fields of the VehicleParams it was built for that the
-               belly's share depends on (:func:`vehicle_key`)
+    nodes      float64 (3, DEPTH_NODES, DENSITY_NODES), three planes:
+               RATIO: r = f / (z_0 - c) at the nodes [1/m], NaN where there is none;
+               READABLE: 1.0 where the cell from node (i, j) to (i + 1, j + 1) is read off
+               the table, 0.0 where it is solved;
+               KEY: in its first row, the fields of the VehicleParams it was built for that
+               the belly's share depends on (:func:`vehicle_key`), 0.0 elsewhere
     model      ``codes.MODEL_*`` it was built for (the legacy model's table reads nothing)
     sinkage    ``codes.SINKAGE_*`` it was built for
+
+    One array: a map reads the table once per dragging pixel, and numba counts a reference
+    to each array of the tuple at each read; with three arrays (r, the cells, the vehicle
+    key) that was 40 ns of the 57 a read took, with one 2 ns (measured). A tuple of floats
+    for the key would do too, but numba's parallel loops take no tuple nested in a tuple.
     """
 
-    ratio: np.ndarray
-    readable: np.ndarray
-    vehicle: np.ndarray
+    nodes: np.ndarray
     model: int
     sinkage: int
+
+    @property
+    def ratio(self) -> np.ndarray:
+        """r at the nodes [1/m]."""
+        return self.nodes[RATIO]
+
+    @property
+    def readable(self) -> np.ndarray:
+        """Whether each cell is read off the table (bool)."""
+        return self.nodes[READABLE] != 0.0
+
+    @property
+    def vehicle(self) -> np.ndarray:
+        """The :func:`vehicle_key` it was built for."""
+        return self.nodes[KEY, 0, :len(_KEY_FIELDS)]
+
+
+_KEY_FIELDS = ("kind", "weight_n", "contact_pressure_kpa", "width_m", "footing_area_m2",
+               "ground_clearance_m", "belly_width_m", "belly_length_m")
 
 
 def vehicle_key(vehicle) -> np.ndarray:
     """The fields of a VehicleParams that the belly's share depends on, as a table keeps
-    them (an array: numba's parallel loops take no record nested in a tuple)."""
-    return np.array([vehicle.kind, vehicle.weight_n, vehicle.contact_pressure_kpa,
-                     vehicle.width_m, vehicle.footing_area_m2, vehicle.ground_clearance_m,
-                     vehicle.belly_width_m, vehicle.belly_length_m], np.float64)
+    them."""
+    return np.array([getattr(vehicle, name) for name in _KEY_FIELDS], np.float64)
+
+
+def make_table(ratio, readable, vehicle, model, sinkage) -> BellyTable:
+    """A :class:`BellyTable` of r and the readable cells (arrays (DEPTH_NODES,
+    DENSITY_NODES)) for ``vehicle`` (VehicleParams), a model and a sinkage code."""
+    nodes = np.zeros((3, DEPTH_NODES, DENSITY_NODES))
+    nodes[RATIO], nodes[READABLE] = ratio, readable
+    nodes[KEY, 0, :len(_KEY_FIELDS)] = vehicle_key(vehicle)
+    return BellyTable(nodes, int(model), int(sinkage))
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
-def _built_for(key, vehicle):
-    """Whether :func:`vehicle_key` ``key`` is that of ``vehicle``."""
-    return (key[0] == vehicle.kind and key[1] == vehicle.weight_n
-            and key[2] == vehicle.contact_pressure_kpa and key[3] == vehicle.width_m
-            and key[4] == vehicle.footing_area_m2 and key[5] == vehicle.ground_clearance_m
-            and key[6] == vehicle.belly_width_m and key[7] == vehicle.belly_length_m)
+def _built_for(nodes, vehicle):
+    """Whether a table's ``nodes`` hold the :func:`vehicle_key` of ``vehicle``."""
+    return (nodes[KEY, 0, 0] == vehicle.kind and nodes[KEY, 0, 1] == vehicle.weight_n
+            and nodes[KEY, 0, 2] == vehicle.contact_pressure_kpa
+            and nodes[KEY, 0, 3] == vehicle.width_m
+            and nodes[KEY, 0, 4] == vehicle.footing_area_m2
+            and nodes[KEY, 0, 5] == vehicle.ground_clearance_m
+            and nodes[KEY, 0, 6] == vehicle.belly_width_m
+            and nodes[KEY, 0, 7] == vehicle.belly_length_m)
 
 
 def node_depth(position):
@@ -146,8 +182,9 @@ def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, vehicle, sink
         root search, or NaN where the cell is not readable or f reaches 1 (the caller
         solves).
     """
+    nodes = table.nodes
     if not (model == MODEL_UPDATED and table.model == model and table.sinkage == sinkage
-            and _built_for(table.vehicle, vehicle)):
+            and _built_for(nodes, vehicle)):
         return np.nan
     p = depth_m / (depth_m + DEPTH_SCALE_M) * (1.0 / _DEPTH_STEP)
     q = (density_kg_m3 - DENSITY_FIRST_KG_M3) * (1.0 / DENSITY_STEP_KG_M3)
@@ -155,7 +192,7 @@ def tabulated_belly_fraction(depth_m, density_kg_m3, gap_m, model, vehicle, sink
     if not (1.0 <= p < DEPTH_NODES - 2 and 1.0 <= q < DENSITY_NODES - 2):
         return np.nan
     i, j = int(p), int(q)
-    if table.readable[i, j] == 0:
+    if nodes[READABLE, i, j] == 0.0:
         return np.nan
-    f = interpolated_ratio(table.ratio, i, j, p - i, q - j) * gap_m
+    f = interpolated_ratio(nodes[RATIO], i, j, p - i, q - j) * gap_m
     return f if f < 1.0 else np.nan

@@ -93,10 +93,10 @@ from snowmap.physics.nrmm.belly_table import (
     DENSITY_NODES,
     DEPTH_NODES,
     BellyTable,
+    make_table,
     node_density,
     node_depth,
     tabulated_belly_fraction,
-    vehicle_key,
 )
 from snowmap.physics.nrmm.belly_table import TOLERANCE as BELLY_TABLE_TOLERANCE
 from snowmap.physics.nrmm.resistance import (
@@ -578,8 +578,7 @@ def belly_table(vehicle, model, sinkage) -> BellyTable:
     the same one, so their numbers agree to the bit. The legacy model's (whose tracked
     sinkage steps with pressure) and an unknown code's read nothing."""
     if model == MODEL_UPDATED and sinkage in (SINKAGE_BOUNDED, SINKAGE_UNBOUNDED):
-        return BellyTable(*_build_belly_table(vehicle, int(sinkage)), vehicle_key(vehicle),
-                          int(model), int(sinkage))
+        return make_table(*_build_belly_table(vehicle, int(sinkage)), vehicle, model, sinkage)
     return unread_belly_table(vehicle, model, sinkage)
 
 
@@ -597,9 +596,8 @@ def belly_table_for(vehicle, model, sinkage, depths_m) -> BellyTable:
 def unread_belly_table(vehicle, model, sinkage) -> BellyTable:
     """A :class:`.belly_table.BellyTable` with no readable cell (every belly is solved), of
     the same numba type as a built one: the same compiled functions read it."""
-    return BellyTable(np.full((DEPTH_NODES, DENSITY_NODES), np.nan),
-                      np.zeros((DEPTH_NODES, DENSITY_NODES), np.uint8), vehicle_key(vehicle),
-                      int(model), int(sinkage))
+    return make_table(np.full((DEPTH_NODES, DENSITY_NODES), np.nan),
+                      np.zeros((DEPTH_NODES, DENSITY_NODES)), vehicle, model, sinkage)
 
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
