@@ -154,12 +154,10 @@ WIDE_PACKED_DOUBLE = re.compile(r"\bv(?:mul|add|sub)pd\s+%[yz]mm")
 
 @pytest.mark.skipif(not llvm.get_host_cpu_features().get("avx", False),
                     reason="the host has no 256-bit vector registers")
-# Not _deep_snow_pass: its call of the gear's sinkage (whose pressure-bulb table reads LLVM
-# does not inline) keeps it scalar (it never vectorised: until the tables it called the
-# belly solver, and this test, then reading the whole listing, found only the solver's own
-# vectorised 16-node loop linked beside it: now it reads the pass's own assembly,
-# tests/asm.py).
-@pytest.mark.parametrize("name", ["_fast_pass_updated", "_scenario_pass"])
+# Not _deep_snow_pass: it gathers the deep pixels for _deep_columns, whose loop is the
+# vectorised one (its own assembly, tests/asm.py: the whole listing would also hold the
+# vectorised loops of callees linked beside a scalar pass).
+@pytest.mark.parametrize("name", ["_fast_pass_updated", "_scenario_pass", "_deep_columns"])
 def test_the_nrmm_passes_compile_to_vector_code(name):
     # A fresh copy of the pass, compiled as run_nrmm_block compiles the kernel. A libm call,
     # or a branch LLVM cannot turn into a select, would leave the loop scalar and 3x slower.
@@ -167,7 +165,9 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
     n, vehicle = 64, load_vehicle("hemtt").params
     kept = (np.zeros((len(kernels.KEPT_FLOAT_FIELDS), n)),
             np.zeros((len(kernels.KEPT_FLAG_FIELDS) + 2, n), np.uint16))
-    if name != "_scenario_pass":
+    if name == "_deep_columns":
+        args = (np.full(n, 1.5), np.full(n, 200.0), vehicle) + tuple(np.zeros((3, n)))
+    elif name != "_scenario_pass":
         args = (np.ones(n), np.full(n, 200.0), np.zeros(n), np.full(n, -1, CODES),
                 np.full(n, -1, CODES), SURFACE_UNDISTURBED, SUBSTRATE_SOIL, vehicle,
                 unread_belly_table(vehicle, MODEL_UPDATED, SINKAGE_BOUNDED)) + kept
@@ -176,7 +176,11 @@ def test_the_nrmm_passes_compile_to_vector_code(name):
             np.zeros((1, len(kernels.FLOAT_PRODUCTS), 1, n), np.float32),
             np.zeros((1, len(kernels.CODE_PRODUCTS), 1, n), np.uint8), 0, 0)
     compile_vectorised(fresh, args)
-    assert WIDE_PACKED_DOUBLE.search(own_assembly(fresh))  # the pass's own loop, no callee
+    assembly = own_assembly(fresh)
+    assert WIDE_PACKED_DOUBLE.search(assembly)  # the pass's own loop, no callee
+    # Contiguous stores: scattered ones came with overlap checks that sent the loop to its
+    # scalar copy on the rows of one array (_deep_columns with a signed index).
+    assert "vscatter" not in assembly
 
 
 def test_compiling_vectorised_prints_no_llvm_remarks(capfd):

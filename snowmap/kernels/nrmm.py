@@ -42,14 +42,14 @@ from snowmap.physics.nrmm.model import (
     NrmmBase,
     base_inputs_valid,
     belly_table_for,
-    gear_sinkage_called,
+    gear_sinkage,
     nrmm_base_of_valid,
     nrmm_with_chains,
     snow_resistance_updated,
     unread_belly_table,
 )
 from snowmap.physics.nrmm.sinkage import FIT_DEPTH_M
-from snowmap.physics.vectorise import compile_vectorised
+from snowmap.physics.vectorise import assume, compile_vectorised
 
 # The kernel's output bands, in the order of its two stacks (float32 bands, uint8 bands).
 FLOAT_PRODUCTS = (SPEED, SINKAGE, RESISTANCE, DRAWBAR, BELLY_DRAG)
@@ -313,22 +313,61 @@ def _deep_snow_pass(depth_m, density_kg_m3, vehicle, floats_kept, flags_kept):
     resistance (the rest of nrmm_base does not depend on the sinkage while the belly is
     clear; tests/test_kernels.py checks every product against the point model).
 
-    Scalar: the gear's sinkage is a call, whose pressure-bulb table reads LLVM does not
-    inline (inlined by numba, a map's first compile went from 13 to 28 s CPU for 7 % off a
-    deep pixel: measured). The
-    belly stays clear here: :func:`_belly_pass` recomputes the pixels where it is not.
+    The deep pixels are gathered into contiguous columns, computed there by the vectorised
+    loop of :func:`_deep_columns` and scattered back. The belly stays clear here:
+    :func:`_belly_pass` recomputes the pixels where it is not.
     """
     status, surf = flags_kept[_STATUS_ROW], flags_kept[_SURFACE_ROW]
     sinkage, max_sinkage = floats_kept[_SINKAGE_ROW], floats_kept[_MAX_SINKAGE_ROW]
     snow_mr = floats_kept[_SNOW_MR_ROW]
-    code = np.int64(SINKAGE_BOUNDED_CLEAR)  # as nrmm_base passes it: one compile
-    for j in range(status.size):
+    nx = status.size
+    where = np.empty(nx, np.int64)
+    columns = np.empty((5, nx))  # depth, density in; sinkage, asymptote, resistance out
+    n = 0
+    for j in range(nx):
         if (status[j] == _PIXEL_OK and surf[j] == SURFACE_UNDISTURBED
                 and depth_m[j] > FIT_DEPTH_M):
-            z, z_w, z_work, pressure = gear_sinkage_called(
-                depth_m[j], density_kg_m3[j], 1.0, np.int64(MODEL_UPDATED), vehicle, code)
-            sinkage[j], max_sinkage[j] = z, z_w
-            snow_mr[j] = snow_resistance_updated(density_kg_m3[j], z_work, pressure, vehicle)
+            where[n] = j
+            columns[0, n] = depth_m[j]
+            columns[1, n] = density_kg_m3[j]
+            n += 1
+    if n == 0:
+        return
+    _deep_columns(columns[0, :n], columns[1, :n], vehicle, columns[2, :n], columns[3, :n],
+                  columns[4, :n])
+    for m in range(n):
+        j = where[m]
+        sinkage[j], max_sinkage[j], snow_mr[j] = columns[2, m], columns[3, m], columns[4, m]
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _deep_columns(depth_m, density_kg_m3, vehicle, sinkage, max_sinkage, snow_mr):
+    """The three fields of :func:`_deep_snow_pass` for columns of undisturbed snow deeper
+    than the fitted 64 cm (every ``depth_m`` must be: see below), belly clear: nrmm_base's
+    with SINKAGE_BOUNDED_CLEAR, the gear's sinkage and its snow motion resistance, one pixel
+    per element of the 1-D arrays.
+
+    A loop that LLVM vectorises (forced, :func:`~snowmap.physics.vectorise.compile_vectorised`):
+    the gear's sinkage is inlined with its pressure-bulb table reads (gathers on AVX-512),
+    and the arrays are indexed with unsigned ints. With a signed index LLVM kept numba's
+    wrap-around of negative indexes in the loop: its loads and stores became gathers and
+    scatters, and its runtime overlap checks covered each array's wrapped range too (from
+    its end on), which meets the next row of a 2-D array or the next allocation, so the
+    loop ran its scalar copy: 70 ns a pixel against 22 (AVX-512, one thread, measured). The
+    depth is assumed deeper than 64 cm (:func:`~snowmap.physics.vectorise.assume`), which
+    drops the bound's test for it: on AVX2 the table reads it guarded were a test and a
+    branch per lane (68 against 31 ns a pixel with NUMBA_CPU_NAME=haswell, measured).
+    """
+    code = np.int64(SINKAGE_BOUNDED_CLEAR)  # as nrmm_base passes it
+    for k in range(depth_m.size):
+        u = np.uint64(k)
+        depth = depth_m[u]
+        assume(depth > FIT_DEPTH_M)
+        z, z_w, z_work, pressure = gear_sinkage(depth, density_kg_m3[u], 1.0,
+                                                np.int64(MODEL_UPDATED), vehicle, code)
+        sinkage[u] = z
+        max_sinkage[u] = z_w
+        snow_mr[u] = snow_resistance_updated(density_kg_m3[u], z_work, pressure, vehicle)
 
 
 # Inlined where the model is a constant (_belly_pass_for): an inlined function is typed in
@@ -451,4 +490,3 @@ def run_nrmm_block(depth_m, density_kg_m3, slope_rad, vehicle, chains, model,
                 vehicle, floats, codes, sinkage)
     names = [p.name for p in PRODUCTS]
     return [dict(zip(names, (*f, *c))) for f, c in zip(floats, codes)]
-

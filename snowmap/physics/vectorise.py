@@ -4,7 +4,8 @@ LLVM's cost model declines to vectorise some of snowmap's pixel loops that run 3
 vectorised (the NRMM passes: 47 against 155 Mpx/s on 2 threads, measured on the figure 1
 scene of BENCHMARKS.md). :func:`compile_vectorised` compiles one dispatcher for one
 signature with the vector width forced, and drops the harmless "loop not vectorized"
-remarks LLVM then prints for loops it still cannot vectorise. Beside
+remarks LLVM then prints for loops it still cannot vectorise; :func:`assume` tells LLVM a
+condition the caller guarantees, so that a vectorised loop needs no mask for it. Beside
 :mod:`snowmap.physics.elementary`, whose exp/sin/cos exist so that these loops vectorise.
 """
 
@@ -17,7 +18,10 @@ import tempfile
 
 import llvmlite.binding as llvm
 import numba
+from llvmlite import ir
+from numba import types
 from numba.core.compiler_lock import global_compiler_lock
+from numba.extending import intrinsic
 
 # Eight float64 lanes: one AVX-512 register, or two AVX2 ones (4 lanes measured 124 Mpx/s
 # against 155 on the AVX-512 machine of BENCHMARKS.md; on an AVX2-only CPU 4, 8 and 16
@@ -53,6 +57,24 @@ def compile_vectorised(dispatcher, args) -> None:
         finally:
             llvm.set_option("snowmap", "-force-vector-width=0")
             llvm.set_option("snowmap", "-vectorize-memory-check-threshold=128")
+
+
+@intrinsic
+def assume(typingctx, condition):
+    """Tell LLVM that ``condition`` (a bool) holds here (``llvm.assume``): it folds the same
+    test further on to true. The caller must guarantee it: where it is false the compiled
+    code's behaviour is undefined.
+
+    For a branch that guards memory reads in a vectorised loop: LLVM makes such reads masked
+    gathers, which AVX-512 has, but which it splits on AVX2 into a test and a branch per lane
+    (the map kernels' deep-snow loop, :func:`snowmap.kernels.nrmm._deep_columns`).
+    """
+    def codegen(context, builder, signature, args):
+        llvm_assume = builder.module.declare_intrinsic(
+            "llvm.assume", fnty=ir.FunctionType(ir.VoidType(), [ir.IntType(1)]))
+        builder.call(llvm_assume, [args[0]])
+        return context.get_dummy_value()
+    return types.none(types.boolean), codegen
 
 
 @contextlib.contextmanager

@@ -518,7 +518,7 @@ def stress_ratio_boussinesq(depth_below_m, radius_m):
     return 1.0 - 1.0 / (s * math.sqrt(s))
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _bulb_row(i, j, c0, c1, c2, c3, k):
     """Row i of table k of :data:`_BULB_TABLE`, interpolated between s nodes j - 1 .. j + 2."""
     # An unsigned index into the flat table: numba adds no wrap-around of negative indexes.
@@ -527,7 +527,7 @@ def _bulb_row(i, j, c0, c1, c2, c3, k):
             + c2 * _BULB_FLAT[n + np.uint64(4)] + c3 * _BULB_FLAT[n + np.uint64(6)])
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _bulb_integrals(i, w0, w1, w2, w3, s):
     """F_z and F_W at table coordinate s, the pressure ratio's node i and weights w."""
     j, t = cubic_node(s * (BULB_DEPTH_NODES - 1), BULB_DEPTH_NODES)
