@@ -30,8 +30,8 @@ from snowmap.kernels import nrmm as kernels
 from snowmap.physics.nrmm.model import belly_table, nrmm_point
 from snowmap.vehicles import load_vehicle
 
-# Not the deep-snow pass _deep_snow_pass, which runs scalar (see tests/test_kernels.py).
-PASSES = ("_fast_pass_updated", "_scenario_pass")
+# The deep-snow pass by its vectorised loop, _deep_columns (see tests/test_kernels.py).
+PASSES = ("_fast_pass_updated", "_scenario_pass", "_deep_columns")
 PRODUCTS = ("speed", "sinkage", "resistance", "drawbar", "belly_drag", "reason", "nogo")
 
 

@@ -174,8 +174,8 @@ def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
               default_substrate, chains, model, vehicle, floats, codes, i, sinkage, table):
     """Row ``i`` of :func:`nrmm_kernel`: the base passes, then a pass per chain scenario.
 
-    Each pass but the deep-snow one is a loop of branch-free arithmetic over the row, which
-    LLVM vectorises (see :func:`run_nrmm_block`). Between them the row's NrmmBase is kept
+    Each pass but the belly one is a loop of branch-free arithmetic, over the row or (the
+    deep-snow pass) its deep pixels, which LLVM vectorises (see :func:`run_nrmm_block`). Between them the row's NrmmBase is kept
     field by field, in the rows of two scratch arrays (:func:`_base_fields`).
     """
     nx = depth_m.size
@@ -226,8 +226,8 @@ def _base_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     the fast pass, nrmm_base with ``codes.SINKAGE_FITTED`` (Eqs. 9-11 over the column, the
     belly clear), vectorised, over the whole row; for the bounded updated model the pass
     of :func:`_deep_snow_pass` over the undisturbed snow deeper than the fitted 64 cm,
-    scalar (a call with table reads in it); then :func:`_belly_pass`,
-    scalar, where the gear sinks deeper than its ground clearance. Their results are
+    vectorised over those pixels gathered; then :func:`_belly_pass`, scalar, where the gear
+    sinks deeper than its ground clearance. Their results are
     nrmm_base's with ``sinkage`` and ``table`` to the last bit (tests/test_kernels.py). An
     unknown model or sinkage code makes every pixel that is not nodata invalid input.
     """
