@@ -29,7 +29,7 @@ from snowmap.codes import (
 from snowmap.kernels import nrmm as kernels
 from snowmap.kernels.nrmm import run_nrmm_block
 from snowmap.physics.nrmm.model import NrmmBase, belly_table, inputs_valid, nrmm_point, unread_belly_table
-from snowmap.physics.vectorise import compile_vectorised
+from snowmap.physics.vectorise import assume, compile_vectorised
 from snowmap.vehicles import load_vehicle
 
 SHAPE = (6, 7)
@@ -196,6 +196,24 @@ def test_compiling_vectorised_prints_no_llvm_remarks(capfd):
     xs = np.linspace(-1.0, 1.0, 8)
     compile_vectorised(doubled_until_positive, (xs, np.empty_like(xs)))
     assert "remark" not in capfd.readouterr().err
+
+
+def test_an_assumed_condition_drops_its_test_from_the_compiled_code():
+    # _deep_columns assumes its depths deeper than 64 cm so that the bound's test, which
+    # guards the table reads, is gone (on AVX2 it was a branch per lane).
+    @njit(nogil=True)
+    def halved_if_deep(depth):
+        return 0.5 * depth if depth > 0.64 else depth
+
+    @njit(nogil=True)
+    def halved_assumed_deep(depth):
+        assume(depth > 0.64)
+        return 0.5 * depth if depth > 0.64 else depth
+
+    assert halved_if_deep(2.0) == halved_assumed_deep(2.0) == 1.0
+    tested, assumed = (f.inspect_llvm(f.signatures[0]) for f in (halved_if_deep,
+                                                                 halved_assumed_deep))
+    assert "fcmp" in tested and "fcmp" not in assumed
 
 
 def test_the_row_scratch_keeps_every_nrmm_base_field():
