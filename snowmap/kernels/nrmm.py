@@ -175,8 +175,9 @@ def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     """Row ``i`` of :func:`nrmm_kernel`: the base passes, then a pass per chain scenario.
 
     Each pass but the belly one is a loop of branch-free arithmetic, over the row or (the
-    deep-snow pass) its deep pixels, which LLVM vectorises (see :func:`run_nrmm_block`). Between them the row's NrmmBase is kept
-    field by field, in the rows of two scratch arrays (:func:`_base_fields`).
+    deep-snow pass) its deep pixels, which LLVM vectorises (see :func:`run_nrmm_block`).
+    Between them the row's NrmmBase is kept field by field, in the rows of two scratch
+    arrays (:func:`_base_fields`).
     """
     nx = depth_m.size
     # uint16: the out_of_range mask has a bit per fitted range, 9 of them.
