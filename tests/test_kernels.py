@@ -214,6 +214,8 @@ def test_an_assumed_condition_drops_its_test_from_the_compiled_code():
     tested, assumed = (f.inspect_llvm(f.signatures[0]) for f in (halved_if_deep,
                                                                  halved_assumed_deep))
     assert "fcmp" in tested and "fcmp" not in assumed
+    # In Python (NUMBA_DISABLE_JIT, or a kernel's py_func) it does nothing.
+    assert halved_assumed_deep.py_func(2.0) == 1.0 and assume(False) is None
 
 
 def test_the_row_scratch_keeps_every_nrmm_base_field():

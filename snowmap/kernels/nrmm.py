@@ -175,7 +175,8 @@ def _nrmm_row(depth_m, density_kg_m3, slope_rad, surface, substrate, default_sur
     """Row ``i`` of :func:`nrmm_kernel`: the base passes, then a pass per chain scenario.
 
     Each pass but the belly one is a loop of branch-free arithmetic, over the row or (the
-    deep-snow pass) its deep pixels, which LLVM vectorises (see :func:`run_nrmm_block`).
+    deep-snow pass's :func:`_deep_columns`) its deep pixels gathered into columns, which
+    LLVM vectorises (see :func:`run_nrmm_block`).
     Between them the row's NrmmBase is kept field by field, in the rows of two scratch
     arrays (:func:`_base_fields`).
     """
@@ -359,7 +360,7 @@ def _deep_columns(depth_m, density_kg_m3, vehicle, sinkage, max_sinkage, snow_mr
     drops the bound's test for it: on AVX2 the table reads it guarded were a test and a
     branch per lane (68 against 31 ns a pixel with NUMBA_CPU_NAME=haswell, measured).
     """
-    code = np.int64(SINKAGE_BOUNDED_CLEAR)  # as nrmm_base passes it
+    code = np.int64(SINKAGE_BOUNDED_CLEAR)  # an int64, not a literal, as nrmm_base passes codes
     for k in range(depth_m.size):
         u = np.uint64(k)
         depth = depth_m[u]

@@ -21,7 +21,7 @@ import numba
 from llvmlite import ir
 from numba import types
 from numba.core.compiler_lock import global_compiler_lock
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 # Eight float64 lanes: one AVX-512 register, or two AVX2 ones (4 lanes measured 124 Mpx/s
 # against 155 on the AVX-512 machine of BENCHMARKS.md; on an AVX2-only CPU 4, 8 and 16
@@ -59,16 +59,28 @@ def compile_vectorised(dispatcher, args) -> None:
             llvm.set_option("snowmap", "-vectorize-memory-check-threshold=128")
 
 
-@intrinsic
-def assume(typingctx, condition):
+def assume(condition) -> None:
     """Tell LLVM that ``condition`` (a bool) holds here (``llvm.assume``): it folds the same
     test further on to true. The caller must guarantee it: where it is false the compiled
-    code's behaviour is undefined.
+    code's behaviour is undefined. Called from Python (``NUMBA_DISABLE_JIT``) it does
+    nothing.
 
     For a branch that guards memory reads in a vectorised loop: LLVM makes such reads masked
-    gathers, which AVX-512 has, but which it splits on AVX2 into a test and a branch per lane
+    gathers, which its cost model for AVX2 targets splits into a test and a branch per lane
     (the map kernels' deep-snow loop, :func:`snowmap.kernels.nrmm._deep_columns`).
     """
+
+
+@overload(assume, inline='always')
+def _assume_compiled(condition):
+    def impl(condition):
+        _llvm_assume(condition)
+    return impl
+
+
+@intrinsic
+def _llvm_assume(typingctx, condition):
+    """:func:`assume` in compiled code: a call of the ``llvm.assume`` intrinsic."""
     def codegen(context, builder, signature, args):
         llvm_assume = builder.module.declare_intrinsic(
             "llvm.assume", fnty=ir.FunctionType(ir.VoidType(), [ir.IntType(1)]))

@@ -367,9 +367,11 @@ def belly_equilibrium(depth_m, density_kg_m3, model, vehicle, sinkage, belly_tab
         without it) solved.
     clear_sinkage_m : float, optional
         z_0 [m], the gear's sinkage under the whole weight (:func:`gear_sinkage` with
-        ``load_fraction`` 1), where the caller has it and it exceeds the ground clearance:
-        the map kernels' belly pass, whose earlier passes computed it (the same number:
-        the same function of the same inputs). NaN (default): computed here.
+        ``load_fraction`` 1 and this ``sinkage``), where the caller has it: the map kernels'
+        belly pass, whose earlier passes computed it with the belly taken as clear (their
+        internal codes give the same number as the user's there: ``snowmap.codes``). It
+        must be that number: another load or code gives a wrong equilibrium. NaN (default)
+        or a value not above the clearance: computed here.
 
     Returns
     -------
