@@ -479,14 +479,16 @@ def _sort_columns(values, network, scratch):
 
     The exchange loop runs over a whole chunk (a constant trip count, the tail zero-padded)
     from column 0 of the scratch: with a loop over columns ``c0 .. c1`` of ``values`` LLVM
-    kept it scalar (4.6x slower, measured).
+    kept it scalar (4.6x slower, measured). The copies index ``values`` unsigned: with a
+    signed index LLVM kept numba's wrap-around of negative indexes in them, a gather and a
+    scatter (the sort 2.1 -> 1.3 ns a pixel-realisation at N = 100, measured).
     """
     samples, nx = values.shape
     for c0 in range(0, nx, SORT_CHUNK):
         n = min(SORT_CHUNK, nx - c0)
         for r in range(samples):
             for j in range(n):
-                scratch[r, j] = values[r, c0 + j]
+                scratch[r, j] = values[r, np.uint64(c0 + j)]
             for j in range(n, SORT_CHUNK):
                 scratch[r, j] = 0.0
         for m in range(network.shape[0]):
@@ -497,7 +499,7 @@ def _sort_columns(values, network, scratch):
                 scratch[b, j] = max(x, y)
         for r in range(samples):
             for j in range(n):
-                values[r, c0 + j] = scratch[r, j]
+                values[r, np.uint64(c0 + j)] = scratch[r, j]
 
 
 @njit(cache=True, nogil=True)
