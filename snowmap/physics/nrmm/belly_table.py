@@ -94,11 +94,6 @@ class BellyTable(NamedTuple):
         """Whether each cell is read off the table (bool)."""
         return self.nodes[READABLE] != 0.0
 
-    @property
-    def vehicle(self) -> np.ndarray:
-        """The :func:`vehicle_key` it was built for."""
-        return self.nodes[KEY, 0, :len(_KEY_FIELDS)]
-
 
 _KEY_FIELDS = ("kind", "weight_n", "contact_pressure_kpa", "width_m", "footing_area_m2",
                "ground_clearance_m", "belly_width_m", "belly_length_m")
@@ -121,7 +116,8 @@ def make_table(ratio, readable, vehicle, model, sinkage) -> BellyTable:
 
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _built_for(nodes, vehicle):
-    """Whether a table's ``nodes`` hold the :func:`vehicle_key` of ``vehicle``."""
+    """Whether a table's ``nodes`` hold the :func:`vehicle_key` of ``vehicle`` (the fields
+    in the order of :data:`_KEY_FIELDS`: numba reads a record's fields by name only)."""
     return (nodes[KEY, 0, 0] == vehicle.kind and nodes[KEY, 0, 1] == vehicle.weight_n
             and nodes[KEY, 0, 2] == vehicle.contact_pressure_kpa
             and nodes[KEY, 0, 3] == vehicle.width_m

@@ -520,7 +520,7 @@ def stress_ratio_boussinesq(depth_below_m, radius_m):
 
 # Both table readers inlined by numba: LLVM does not inline _bulb_integrals, and a call keeps
 # the map kernels' deep-snow loop (kernels/nrmm.py: _deep_columns) from vectorising. A map's
-# first compile stayed at 13 s CPU (measured).
+# first compile did not grow with it (13.0 against 13.2 s CPU, measured side by side).
 @njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _bulb_row(i, j, c0, c1, c2, c3, k):
     """Row i of table k of :data:`_BULB_TABLE`, interpolated between s nodes j - 1 .. j + 2."""
